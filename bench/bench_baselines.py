@@ -9,8 +9,11 @@ writes
 * the figures ``baselines_*.png`` (into ``docs/figures/`` at full scale,
   ``results/baselines/quick/`` with ``--quick``).
 
-Each (arm, noise, seed) task is saved on its own as it finishes, so an
-interrupted run resumes where it stopped (``--fresh`` starts over).
+Each (arm, noise, seed) task is saved on its own as it finishes, under a name
+that holds :func:`local_procrustes.runner.cache_key` of the task (experiment,
+config, seed and the package's code fingerprint), so an interrupted run
+resumes where it stopped, and a changed configuration or code never reuses a
+stale result (``--fresh`` deletes the saved tasks).
 
 Usage::
 
@@ -37,6 +40,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # one BLAS thread a worker: tasks
 from joblib import Parallel, delayed
 
 from local_procrustes.experiments import baselines as exp
+from local_procrustes.runner import cache_key
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -83,8 +87,13 @@ def tasks(quick: bool) -> list[tuple[str, exp.Config, int]]:
     return out
 
 
+def part_path(parts: Path, name: str, config: exp.Config, seed: int) -> Path:
+    """Where a task's rows are saved: its name and the key of everything they depend on."""
+    return parts / f"{name}-{cache_key(exp.NAME, config, seed)}.json"
+
+
 def _run_task(name: str, config: exp.Config, seed: int, parts: Path) -> str:
-    path = parts / f"{name}.json"
+    path = part_path(parts, name, config, seed)
     if path.exists():
         return f"{name}: cached"
     start = time.perf_counter()
@@ -117,8 +126,11 @@ def lpa_variant_sweep() -> str:
     import numpy as np
 
     from local_procrustes import LocalProcrustes, Procrustes
-    from local_procrustes.baselines import SharedSpaceLocalProcrustes, ShrunkLocalProcrustes
     from local_procrustes.datasets import paired_samples
+    from local_procrustes.experiments.baselines import (
+        SharedSpaceLocalProcrustes,
+        ShrunkLocalProcrustes,
+    )
 
     lines = [
         "| arm, N | PA | LPA | (c) CV shrinkage | (b) joints | (b) standardised "
@@ -136,7 +148,7 @@ def lpa_variant_sweep() -> str:
                 models = {
                     "pa": Procrustes(),
                     "lpa": LocalProcrustes(random_state=seed, **opts),
-                    "c": ShrunkLocalProcrustes(random_state=seed, **opts),
+                    "c": ShrunkLocalProcrustes(LocalProcrustes(random_state=seed, **opts)),
                     "joints": SharedSpaceLocalProcrustes(
                         space="joints", n_joints=nj, n_min=opts["n_min"], random_state=seed
                     ),
@@ -202,8 +214,8 @@ def main(argv: list[str] | None = None) -> int:
         ):
             print(msg, flush=True)
     rows = []
-    for name, _, _ in todo:
-        path = parts / f"{name}.json"
+    for name, cfg, seed in todo:
+        path = part_path(parts, name, cfg, seed)
         if path.exists():
             rows.extend(json.loads(path.read_text()))
         else:

@@ -25,9 +25,9 @@ import tracemalloc
 import numpy as np
 from sklearn.cluster import KMeans
 from sklearn.mixture import GaussianMixture
-from threadpoolctl import threadpool_limits
 
 from local_procrustes import LocalProcrustes, Procrustes
+from local_procrustes._threads import limit_threads
 from local_procrustes.robots import arm_3dof, planar_2link
 
 SOURCE_LINKS, TARGET_LINKS = (0.3, 0.25), (0.6, 0.2)
@@ -232,7 +232,7 @@ def run_case(setup_name, n_train, n_test, args, rng_seed=0):
             naive_params = dict(cluster_error=cluster_error, seed=0, **setup["lpa"])
             naive_fit, naive = timed(lambda p=naive_params: NaiveLPA(**p).fit(Xs, Xt), 1)
             naive_pred, npred = timed(lambda m=naive: m.predict(Qs), 1)
-            with threadpool_limits(limits=1):
+            with limit_threads(1):
                 naive1_fit, _ = timed(lambda p=naive_params: NaiveLPA(**p).fit(Xs, Xt), 1)
             row.update(
                 naive1_fit=naive1_fit,

@@ -18,7 +18,7 @@ from math import pi
 import numpy as np
 
 from local_procrustes.datasets import workspace_pairs, workspace_samples
-from local_procrustes.robots import arm_3dof, panda, planar_2link, puma560, ur5, ur10
+from local_procrustes.robots import arm_3dof, panda, planar_2link, puma560, solve_ik, ur5, ur10
 
 ARMS = {
     "planar_2link (0.3, 0.25)": lambda: planar_2link(0.3, 0.25),
@@ -62,8 +62,8 @@ def main() -> None:
 
     t0 = time.perf_counter()
     warm = arm_3dof(0.3, 0.25)
-    warm.ik(warm.fk(warm.sample(2, 0)), warm.sample(2, 1))
-    warm.ik(warm.fk(warm.sample(2, 0)), warm.sample(1, 1)[0])
+    solve_ik(warm, warm.fk(warm.sample(2, 0)), warm.sample(2, 1))
+    solve_ik(warm, warm.fk(warm.sample(2, 0)), warm.sample(1, 1)[0])
     print(f"numba compile/load of the IK kernels: {time.perf_counter() - t0:.2f} s\n")
 
     print(
@@ -102,11 +102,11 @@ def main() -> None:
         q_true = arm.sample(2000, random_state=rng)
         X = arm.fk(q_true)
         seeds = np.clip(q_true + rng.normal(scale=0.2, size=q_true.shape), *arm.limits.T)
-        t_b = best_of(lambda arm=arm, X=X, seeds=seeds: arm.ik(X, seeds), repeat)
-        ok_b = arm.ik(X, seeds)[1].mean()
+        t_b = best_of(lambda arm=arm, X=X, seeds=seeds: solve_ik(arm, X, seeds), repeat)
+        ok_b = solve_ik(arm, X, seeds).success.mean()
         rand = arm.sample(2000, random_state=rng)
-        t_r = best_of(lambda arm=arm, X=X, rand=rand: arm.ik(X, rand), max(1, repeat // 3))
-        ok_r = arm.ik(X, rand)[1].mean()
+        t_r = best_of(lambda arm=arm, X=X, rand=rand: solve_ik(arm, X, rand), max(1, repeat // 3))
+        ok_r = solve_ik(arm, X, rand).success.mean()
         # A closed curve reachable by construction: the image of a small joint-space
         # ellipse around a posture in the middle 60 % of the limits.
         ok_t, t_t = [], []
@@ -119,8 +119,8 @@ def main() -> None:
             q_path = q_c + amp * np.cos(phase + r.uniform(0, 2 * pi, arm.n_joints))
             path = arm.fk(q_path)
             q0 = q_path[0]
-            t_t.append(best_of(lambda arm=arm, path=path, q0=q0: arm.ik(path, q0), repeat))
-            ok_t.append(arm.ik(path, q0)[1].mean())
+            t_t.append(best_of(lambda arm=arm, path=path, q0=q0: solve_ik(arm, path, q0), repeat))
+            ok_t.append(solve_ik(arm, path, q0).success.mean())
         print(
             f"| {name} | {t_b / 2000 * 1e6:.1f}, {ok_b:.1%} | {t_r / 2000 * 1e6:.1f}, "
             f"{ok_r:.1%} | {np.median(t_t) / 200 * 1e6:.1f}, {np.mean(ok_t):.1%} |"

@@ -163,8 +163,10 @@ def test_workspace_pairs_paths_keep_postures_continuous():
     same_path = np.diff(pairs.path_index) == 0
     for Z, nj in ((pairs.Z_source, 3), (pairs.Z_target, 3)):
         steps = np.abs(np.diff(Z[:, :nj], axis=0)).max(axis=1)[same_path]
-        # Segments of 0.25 of each joint range over 25 points; the tracking arm may need
-        # larger steps, but nearly all of them stay small (no branch jumps).
+        # Segments of path_length 0.25 of each joint range over 25 points: the driving arm
+        # steps <= 0.25 * pi / 24 ~ 0.033 rad. The tracking arm may need larger steps near
+        # its limits, but 0.3 rad (9 such steps) is far below a jump to another IK branch
+        # (~1 rad and more); allow 5 % of the steps above it.
         assert np.mean(steps < 0.3) > 0.95
 
 

@@ -57,6 +57,8 @@ def _claims(rows):
     }
 
 
+# Synthetic model RMSEs (m) per size of SIZES, shaped like the paper's Fig. 3 (Sec. IV-A): LPA
+# within 10 % of the 6.1 mm ground truth from N = 200, no transfer only above 1000, PA flat.
 LPA_GOOD = (0.03, 0.012, 0.0075, 0.0064, 0.0063, 0.0062, 0.0062)
 NT = (0.08, 0.026, 0.013, 0.0097, 0.0085, 0.0078, 0.0070)
 PA = (0.036, 0.029, 0.028, 0.027, 0.025, 0.023, 0.020)
@@ -70,6 +72,7 @@ def test_twolink_claims_hold_on_paper_like_rows():
     assert claims["PA converges to a much poorer model"].holds is True
     assert claims["LPA offers a more accurate transfer of data than PA"].holds is True
     gt = claims["LWPR ground-truth model on 10 000 target points: RMSE 0.0061 m"]
+    # The rows' gt=0.0061 and ground_truth_tuned=0.0014, printed in mm.
     assert gt.holds is True and "6.10 mm" in gt.measured and "1.40 mm" in gt.measured
 
 
@@ -80,6 +83,7 @@ def test_twolink_claims_fail_with_the_numbers():
     claims = _claims(_twolink_rows(lpa_bad, nt_fast, PA))
     reach = claims["LPA reaches the ground-truth model at about 200 points"]
     assert reach.holds is False
+    # 9.30 mm = 1.5 x LPA_GOOD's best 6.2 mm, the closest lpa_bad gets.
     assert "never within 10 %" in reach.measured and "9.30 mm" in reach.measured
     no_tr = claims["without transfer, not until well over 1000 points"]
     assert no_tr.holds is False and "N = 400" in no_tr.measured
@@ -134,7 +138,7 @@ def test_summary_table_means_over_runs():
     table = summary_table(rows)
     assert "| lpa | 200 |" in table
     line = next(x for x in table.splitlines() if x.startswith("| lpa | 200 |"))
-    assert "0.0064" in line
+    assert "0.0064" in line  # LPA_GOOD at N = 200, the same in both runs
 
 
 def test_report_is_rebuilt_from_saved_files_only(tmp_path):
@@ -148,9 +152,10 @@ def test_report_is_rebuilt_from_saved_files_only(tmp_path):
     assert "| LPA reaches the ground-truth model at about 200 points |" in text
     assert (folder / "fig3_errors.png").exists()
     assert not (folder / "fig4_error_maps.png").exists()  # no artefacts saved, no maps
-    assert "`tiny`" in text and math.isfinite(
-        float(read_results_csv(folder / "results.csv")[0]["model_rmse"])
-    )
+    assert "`tiny`" in text
+    # The saved rows are the rows given: LPA's model errors come back as written.
+    saved = read_results_csv(folder / "results.csv")
+    assert {float(r["model_rmse"]) for r in saved if r["method"] == "lpa"} == set(LPA_GOOD)
 
 
 @pytest.mark.parametrize("holds", [True, False])

@@ -56,8 +56,10 @@ def test_linear_relation_is_transferred_exactly(data):
     assert isinstance(result, TransferResult)
     assert result.method == "pa"
     assert result.n_train == 30
-    assert result.n_model_data == 430
+    assert result.n_model_data == 430  # 400 transferred rows + 30 target pairs
     assert result.kept_fraction == 1.0
+    # An exactly linear relation: PA recovers it to rounding (eps * |x| ~ 1e-16 m, times the
+    # conditioning of the whitening), far below 1e-10 m.
     assert result.mapping_rmse < 1e-10
     assert result.mapping_rmse_x < 1e-10
     assert result.mapping_success_rate == 1.0
@@ -119,6 +121,8 @@ class _Shift:
 def test_any_fit_predict_mapping(data):
     result = _run(data, _Shift())
     assert result.method == "_shift"
+    # A shift cannot scale by 2: the target's points are 2x farther from the base, so the
+    # error is of the order of the source's workspace spread (centimetres), not rounding.
     assert result.mapping_rmse > 0.01
 
 
@@ -131,7 +135,7 @@ def test_mapping_scores_by_hand():
     assert s.rmse == pytest.approx(np.sqrt((0.005**2 + 0.02**2 + 1.0) / 4))
     assert s.rmse_x == pytest.approx(np.sqrt((0.005**2 + 0.02**2) / 4))
     assert s.mean_error_x == pytest.approx(0.025 / 4)
-    assert s.success_rate == 0.75
+    assert s.success_rate == 0.75  # 3 of 4 end-effector errors below SUCCESS_THRESHOLD, 1 cm
 
 
 def test_model_scores_threshold():
@@ -141,6 +145,7 @@ def test_model_scores_threshold():
 
     x = np.array([[0.0, 0.0], [0.003, 0.004], [0.03, 0.04]])
     s = model_scores(Const(), np.zeros((3, 2)), x)
+    # Errors 0, 5 mm and 50 mm (3-4-5 triangles): 2 of 3 below the 1 cm threshold.
     assert s.success_rate == pytest.approx(2 / 3)
     assert s.max_error == pytest.approx(0.05)
     assert s.mean_error == pytest.approx(0.055 / 3)

@@ -10,13 +10,12 @@ from importlib import import_module
 
 __version__ = "0.1.0"
 
-from .procrustes import Procrustes
-
 __all__ = ["LWPR", "LocalProcrustes", "Procrustes", "__version__", "load"]
 
 # Heavier pieces (numba-compiled LWPR, the GMM machinery) load on first use so
 # that `import local_procrustes` stays quick.
 _LAZY = {
+    "Procrustes": ("local_procrustes.procrustes", "Procrustes"),
     "LocalProcrustes": ("local_procrustes.local", "LocalProcrustes"),
     "LWPR": ("local_procrustes.models", "LWPR"),
     "load": ("local_procrustes.io", "load"),

@@ -32,9 +32,14 @@ _METADATA_KEY = "__metadata__"
 
 
 def _package_version() -> str:
-    from . import __version__
+    # From the installed metadata: importing the package's __init__ here would be an
+    # upward import (this module is a leaf).
+    from importlib.metadata import PackageNotFoundError, version
 
-    return __version__
+    try:
+        return version("local-procrustes")
+    except PackageNotFoundError:
+        return "unknown"
 
 
 def atomic_write_bytes(path: str | os.PathLike, writer) -> None:

@@ -50,6 +50,35 @@ def as_2d_float(X, name: str, *, min_rows: int = 1) -> np.ndarray:
     return out
 
 
+def as_rows(values, name: str) -> tuple[np.ndarray, bool]:
+    """`values` as a finite float (N, k) array, a 1-D input read as one row; and whether it was 1-D.
+
+    The caller checks the width k (e.g. joints or end-effector coordinates).
+    """
+    was_1d = np.ndim(values) == 1
+    return as_2d_float(np.reshape(values, (1, -1)) if was_1d else values, name), was_1d
+
+
+def as_generator(random_state) -> np.random.Generator:
+    """A NumPy Generator from None, an int, a RandomState or a Generator.
+
+    A RandomState (scikit-learn's convention) seeds a new Generator from its
+    stream, so passing the same RandomState twice gives different draws, as usual.
+    """
+    if isinstance(random_state, np.random.Generator):
+        return random_state
+    if isinstance(random_state, np.random.RandomState):
+        return np.random.default_rng(random_state.randint(0, 2**32 - 1, dtype=np.uint64))
+    if random_state is None or (
+        isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool)
+    ):
+        return np.random.default_rng(random_state)
+    raise TypeError(
+        "random_state must be None, an int, a numpy RandomState or Generator; got "
+        f"{random_state!r}."
+    )
+
+
 def check_paired(X_source, X_target, *, min_rows: int = 1) -> tuple[np.ndarray, np.ndarray, bool]:
     """Validate row-paired source and target arrays.
 

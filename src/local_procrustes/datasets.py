@@ -17,9 +17,8 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._validation import as_2d_float, check_choice, check_int, check_real
-from .robots import KinematicChain
-from .robots.chain import _rng
+from ._validation import as_2d_float, as_generator, check_choice, check_int, check_real
+from .robots import IKResult, KinematicChain, solve_ik
 
 __all__ = [
     "WorkspacePairs",
@@ -76,7 +75,7 @@ def paired_samples(
     if np.any(low > high):
         j = int(np.flatnonzero(low > high)[0])
         raise ValueError(f"the joint limits of source and target do not overlap at joint {j}.")
-    theta = _rng(random_state).uniform(low, high, size=(n, source.n_joints))
+    theta = as_generator(random_state).uniform(low, high, size=(n, source.n_joints))
     return (
         np.hstack([theta, source.fk(theta)]),
         np.hstack([theta, target.fk(theta)]),
@@ -161,9 +160,9 @@ class _Reach:
         self.x_table = chain._fk(self.q_table)
         self.tree = cKDTree(self.x_table)
 
-    def solve(self, X: np.ndarray, restarts: int = 1):
+    def solve(self, X: np.ndarray, restarts: int = 1) -> IKResult:
         _, idx = self.tree.query(X)
-        return self.chain.ik(X, self.q_table[idx], tol=self.tol, restarts=restarts)
+        return solve_ik(self.chain, X, self.q_table[idx], tol=self.tol, restarts=restarts)
 
 
 class WorkspaceTrajectory(NamedTuple):
@@ -178,8 +177,8 @@ class WorkspaceTrajectory(NamedTuple):
     residual_target: np.ndarray
 
 
-def _track(chain: KinematicChain, path: np.ndarray, q_first: np.ndarray, tol: float):
-    return chain.ik(path, q_first, tol=tol)
+def _track(chain: KinematicChain, path: np.ndarray, q_first: np.ndarray, tol: float) -> IKResult:
+    return solve_ik(chain, path, q_first, tol=tol)
 
 
 def workspace_samples(
@@ -241,7 +240,7 @@ def workspace_samples(
     check_int(n_points, "n_points", low=2)
     check_int(n_probe, "n_probe", low=10)
     check_int(max_tries, "max_tries", low=1)
-    rng = _rng(random_state)
+    rng = as_generator(random_state)
     dim = source.n_outputs
 
     fixed = (
@@ -261,8 +260,7 @@ def workspace_samples(
     if fixed:
         candidates = [path]
     else:
-        _, ok, _ = reach_t.solve(reach_s.x_table, restarts=0)
-        common = reach_s.x_table[ok]
+        common = reach_s.x_table[reach_t.solve(reach_s.x_table, restarts=0).success]
         if common.shape[0] < 2:
             raise ValueError("the two arms share (almost) no workspace: no common point found.")
         scale = float(np.median(np.linalg.norm(common - common.mean(axis=0), axis=1)))
@@ -273,12 +271,12 @@ def workspace_samples(
     best, best_fail = None, np.inf
     for path in candidates:
         # A cheap vectorised check of every point first; only then the sequential tracking.
-        qs, oks, _ = reach_s.solve(path)
-        qt, okt, _ = reach_t.solve(path)
+        qs, oks, _, _ = reach_s.solve(path)
+        qt, okt, _, _ = reach_t.solve(path)
         if not (oks.all() and okt.all()) and not fixed:
             continue
-        q_s, s_s, r_s = _track(source, path, qs[0], tol)
-        q_t, s_t, r_t = _track(target, path, qt[0], tol)
+        q_s, s_s, r_s, _ = _track(source, path, qs[0], tol)
+        q_t, s_t, r_t, _ = _track(target, path, qt[0], tol)
         fails = int((~s_s).sum() + (~s_t).sum())
         if fails < best_fail:
             best, best_fail = WorkspaceTrajectory(path, q_s, q_t, s_s, s_t, r_s, r_t), fails
@@ -332,8 +330,7 @@ def _pick_driver(tables: dict, rng, n_probe: int = 300) -> str:
     rate = {}
     for drive, follow in (("source", "target"), ("target", "source")):
         x = tables[drive].x_table[rng.choice(tables[drive].x_table.shape[0], n_probe)]
-        _, ok, _ = tables[follow].solve(x, restarts=0)
-        rate[drive] = ok.mean()
+        rate[drive] = tables[follow].solve(x, restarts=0).success.mean()
     return "source" if rate["source"] >= rate["target"] else "target"
 
 
@@ -374,8 +371,8 @@ def _first_solutions(follower, x, seed_lists, tol, last_restarts=0):
         if todo.size == 0:
             break
         restarts = last_restarts if k == len(seed_lists) - 1 else 0
-        q, ok, err = follower.ik(
-            x[todo], seeds[todo], tol=tol, restarts=restarts, max_iter=_TRACK_ITER
+        q, ok, err, _ = solve_ik(
+            follower, x[todo], seeds[todo], tol=tol, restarts=restarts, max_iter=_TRACK_ITER
         )
         better = err < err_best[todo]
         q_best[todo[better]], err_best[todo[better]] = q[better], err[better]
@@ -465,7 +462,7 @@ def workspace_pairs(
     check_int(max_candidates, "max_candidates", low=1, allow_none=True)
     check_real(tol, "tol", low=0.0, low_inclusive=False)
     max_candidates = 50 * n if max_candidates is None else max_candidates
-    rng = _rng(random_state)
+    rng = as_generator(random_state)
     priors = {}
     for name, chain, prior in (
         ("q_prior_source", source, q_prior_source),

@@ -3,7 +3,9 @@
 The building block of Local Procrustes Analysis: centre and whiten both sides
 of the paired data (eqs. 1–2), fit the linear map between the whitened sides
 that minimises the expected squared error (eqs. 3–4), and map new points back
-into the target's original coordinates.
+into the target's original coordinates. The solver is the package's one,
+:func:`local_procrustes._linalg.fit_procrustes` (re-exported here); this
+module adds the estimator and the shared-width variant (``shared_dim``).
 """
 
 from __future__ import annotations
@@ -11,18 +13,21 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy import linalg
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 
-from ._serialization import SerializableMixin
-from ._shared_space import (
+from ._linalg import ProcrustesResult, WhiteningResult, fit_procrustes, whiten
+from ._projection import (
+    Projection,
     check_shared_dim,
     check_shared_params,
-    fit_shared_procrustes,
-    get_shared_state,
-    set_shared_state,
+    compose,
+    fit_projection,
+    project,
+    projections_from_state,
+    projections_state,
 )
+from ._serialization import SerializableMixin
 from ._validation import (
     as_2d_float,
     check_n_features,
@@ -31,70 +36,40 @@ from ._validation import (
     check_target_present,
 )
 
-# Whitened directions whose variance falls below this share of the largest
-# one carry only rounding noise (they are floored directions of rank-deficient
-# data); the least-squares solve ignores them instead of amplifying noise.
-_PINV_RTOL = 1e-6
+__all__ = [
+    "Procrustes",
+    "ProcrustesResult",
+    "SharedProcrustesFit",
+    "WhiteningResult",
+    "fit_procrustes",
+    "fit_shared_procrustes",
+    "whiten",
+]
 
 
-class WhiteningResult(NamedTuple):
-    """Mean, whitening matrix B (eqs. 1–2) and its inverse for one side."""
+class SharedProcrustesFit(NamedTuple):
+    """A Procrustes map fitted in the shared space, with its projections."""
 
-    mean: np.ndarray
-    whitening: np.ndarray
-    dewhitening: np.ndarray
-
-
-class ProcrustesResult(NamedTuple):
-    """All parameters of one fitted Procrustes map."""
-
-    source: WhiteningResult
-    target: WhiteningResult
-    A: np.ndarray
+    fit: ProcrustesResult  # in the shared space
+    source: Projection
+    target: Projection
     coef: np.ndarray
     intercept: np.ndarray
 
 
-def whiten(X: np.ndarray, reg: float) -> WhiteningResult:
-    """Centre and whiten `X` (eqs. 1–2) from the eigendecomposition of its covariance.
-
-    With ``Σ = U Λ Uᵀ`` the whitening matrix is ``B = Λ^{-1/2} Uᵀ`` and its
-    inverse ``B⁻¹ = U Λ^{1/2}``. Eigenvalues are floored at ``reg`` times the
-    largest one (and at ``reg`` itself when the data are constant), so that
-    rank-deficient data (a constant joint, collinear points) still give a
-    finite, invertible B.
-    """
-    mean = X.mean(axis=0)
-    centred = X - mean
-    cov = centred.T @ centred / X.shape[0]
-    eigvals, eigvecs = linalg.eigh(cov)
-    top = float(eigvals.max())
-    floor = reg * top if top > 0 else reg
-    eigvals = np.maximum(eigvals, floor)
-    root = np.sqrt(eigvals)
-    return WhiteningResult(mean, eigvecs.T / root[:, None], eigvecs * root[None, :])
-
-
-def fit_procrustes(X_source: np.ndarray, X_target: np.ndarray, reg: float) -> ProcrustesResult:
-    """Fit one Procrustes map on validated, row-paired float arrays.
-
-    The map between the whitened sides is the least-squares solution of
-    ``t = A s``: ``A = Σts Σss⁻¹`` (eq. 5 prints the factors in the other
-    order, which is the same matrix only when ``Σss = I``; at full rank it is,
-    up to rounding). The composed map is returned as ``coef`` and ``intercept``
-    so that ``predict(z) = coef @ z + intercept = B_t⁻¹ A B_s (z - ω_s) + ω_t``.
-    """
-    src = whiten(X_source, reg)
-    tgt = whiten(X_target, reg)
-    S = (X_source - src.mean) @ src.whitening.T
-    T = (X_target - tgt.mean) @ tgt.whitening.T
-    n = X_source.shape[0]
-    sigma_ss = S.T @ S / n
-    sigma_ts = T.T @ S / n
-    A = sigma_ts @ linalg.pinvh(sigma_ss, rtol=_PINV_RTOL)
-    coef = tgt.dewhitening @ A @ src.whitening
-    intercept = tgt.mean - coef @ src.mean
-    return ProcrustesResult(src, tgt, A, coef, intercept)
+def fit_shared_procrustes(
+    X_source: np.ndarray, X_target: np.ndarray, shared_dim: int, reg: float
+) -> SharedProcrustesFit:
+    """PA between the PCA projections of both sides, folded back to the original widths."""
+    src = fit_projection(X_source, shared_dim)
+    tgt = fit_projection(X_target, shared_dim)
+    fit = fit_procrustes(
+        project(X_source, src.mean, src.components),
+        project(X_target, tgt.mean, tgt.components),
+        reg,
+    )
+    coef, intercept = compose(fit.coef, fit.intercept, src, tgt)
+    return SharedProcrustesFit(fit, src, tgt, coef, intercept)
 
 
 class Procrustes(SerializableMixin, RegressorMixin, BaseEstimator):
@@ -241,7 +216,10 @@ class Procrustes(SerializableMixin, RegressorMixin, BaseEstimator):
             "target_1d": self._target_1d,
         }
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
-        state["shared"], shared_arrays = get_shared_state(self, local=False)
+        shared = None
+        if self.shared_projection_source_ is not None:
+            shared = (self.shared_projection_source_, self.shared_projection_target_)
+        state["shared"], shared_arrays = projections_state({"shared": shared})
         arrays.update(shared_arrays)
         self._columns_state(state)
         return state, arrays
@@ -254,8 +232,11 @@ class Procrustes(SerializableMixin, RegressorMixin, BaseEstimator):
         self._target_1d = bool(state["target_1d"])
         if self.coef_.shape != (self.n_targets_, self.n_features_in_):
             raise ValueError("coef_ does not match the stored widths")
-        set_shared_state(
-            self, state.get("shared"), arrays, self.n_features_in_, self.n_targets_, local=False
+        projections, _ = projections_from_state(
+            state.get("shared"), arrays, self.n_features_in_, self.n_targets_
+        )
+        self.shared_projection_source_, self.shared_projection_target_ = projections.get(
+            "shared", (None, None)
         )
         self._restore_columns(state)
 

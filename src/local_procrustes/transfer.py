@@ -228,7 +228,7 @@ def _select_transferred(
     """
     if min_support is None:
         return np.ones(Z_transferred.shape[0], dtype=bool)
-    from ._active import support_gate
+    from .local._active import support_gate
 
     return support_gate(mapping, Z_source, quantile=min_support)[0]
 

@@ -23,6 +23,7 @@ def test_end_to_end_tiny(tmp_path, capsys):
             assert f"{pair}/{method}" in methods
         for mapping in hetero.MAPPINGS:
             assert f"{pair}/{mapping}/path" in methods
+    # The narrower row width of each pair: toy 6 vs 4, UR10/UR5 9 vs 9, Panda/UR5 10 vs 9.
     widths = {r["pair"]: int(r["shared_dim"]) for r in rows}
     assert widths == {"toy": 4, "ur10_ur5": 9, "panda_ur5": 9}
     curve_rows = [r for r in rows if not r["method"].endswith("/path")]
@@ -34,7 +35,8 @@ def test_end_to_end_tiny(tmp_path, capsys):
             assert math.isfinite(float(r["executed_rmse"]))
     for r in rows:
         if r["method"].endswith("/path"):
-            assert float(r["trajectory_max_error"]) >= float(r["trajectory_rmse"]) >= 0
+            # A transferred path is never exact, and its worst point bounds its RMSE.
+            assert float(r["trajectory_max_error"]) >= float(r["trajectory_rmse"]) > 0
     pngs = {p.stem for p in folder.glob("*.png")}
     assert {"hetero_mapping", "hetero_model", "hetero_trajectory"} <= pngs
     report = (folder / "report.md").read_text()

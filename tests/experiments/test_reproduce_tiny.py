@@ -51,8 +51,11 @@ def test_end_to_end(name, tmp_path, capsys):
 def test_run_is_pure(name):
     module = experiments.get(name)
     config = experiments.config_for(name, "tiny", {"n_runs": 1})
-    # Compared as CSV text: NaN cells compare equal there.
-    assert rows_to_csv(module.run(config, 11)) == rows_to_csv(module.run(config, 11))
+    # Compared as CSV text: NaN cells compare equal there. Another seed must change the
+    # rows, or the equality would hold for a run that ignores its seed.
+    rows = rows_to_csv(module.run(config, 11))
+    assert rows_to_csv(module.run(config, 11)) == rows
+    assert rows_to_csv(module.run(config, 12)) != rows
 
 
 def test_linksweep_errors_vanish_on_the_equal_ratio_line():

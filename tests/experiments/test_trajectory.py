@@ -50,12 +50,17 @@ def test_default_pairs_back_the_path_and_paths_pairs_do_not():
         (pa,) = [r for r in rows if r["method"] == "pa"]
         assert "path_low_support" not in pa  # PA has no density: an empty cell
         low[method] = lpa["path_low_support"]
-    assert low["ik"] < 0.5 < 0.75 < low["paths"]
+    # BENCHMARKS.md (trajectory, paper scale): 0-1 % of the path below the 1 % support
+    # quantile with 'ik', 75 % with 'paths'; at this size the gap must be as clear.
+    assert low["ik"] < 0.5
+    assert low["paths"] > 0.75
 
 
 def test_run_is_pure():
     config = _config()
-    assert rows_to_csv(trajectory.run(config, 3)) == rows_to_csv(trajectory.run(config, 3))
+    rows = rows_to_csv(trajectory.run(config, 3))
+    assert rows_to_csv(trajectory.run(config, 3)) == rows
+    assert rows_to_csv(trajectory.run(config, 4)) != rows  # the seed is used
 
 
 def test_bad_pair_method_is_a_clear_error():

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from local_procrustes.robots import KinematicChain, panda, puma560, ur5, ur10
+from local_procrustes.robots import KinematicChain, home_posture, panda, puma560, ur5, ur10
 
 REFERENCE = Path(__file__).resolve().parents[1] / "data" / "rtb_reference.json"
 ARMS = {"puma560": puma560, "ur5": ur5, "ur10": ur10, "panda": panda}
@@ -47,6 +47,8 @@ def test_panda_zero_pose_flange():
 
 
 def test_limits_are_the_published_ones():
+    # Puma: Corke's Robotics Toolbox table; UR: the vendor's +-360 deg; Panda: Franka Control
+    # Interface docs, "Robot and interface specifications" (tables in robots/arms.py).
     deg = pi / 180
     np.testing.assert_allclose(puma560().limits[1], [-45 * deg, 225 * deg])
     np.testing.assert_allclose(ur5().limits, np.tile([-2 * pi, 2 * pi], (6, 1)))
@@ -67,7 +69,7 @@ def test_matches_stored_robotics_toolbox_values(name):
 def test_tool_offset():
     q = panda().sample(50, random_state=0)
     flange = panda().fk_pose(q)
-    hand = panda(tool=[0.0, 0.0, 0.1034]).fk(q)
+    hand = panda(tool=[0.0, 0.0, 0.1034]).fk(q)  # the Franka Hand's TCP offset (Franka docs)
     np.testing.assert_allclose(hand, flange[:, :3, 3] + 0.1034 * flange[:, :3, 2], atol=1e-14)
     np.testing.assert_allclose(np.linalg.norm(hand - flange[:, :3, 3], axis=1), 0.1034)
 
@@ -127,3 +129,28 @@ def test_live_toolbox_random_dh_tables(rtb, convention):
         np.testing.assert_allclose(arm.fk_pose(q), expected, rtol=0, atol=1e-12)
         J = np.array([robot.jacob0(qi)[:3] for qi in q])
         np.testing.assert_allclose(arm.jacobian(q), J, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("name", "factory"), [("puma560", puma560), ("ur5", ur5), ("ur10", ur10), ("panda", panda)]
+)
+def test_home_postures_fit_their_arms(name, factory):
+    arm = factory()
+    q = home_posture(name)
+    assert q.shape == (arm.n_joints,) and arm.contains(q).all()
+    q[0] = 99.0  # a fresh array each call: the table cannot be edited through it
+    assert home_posture(name)[0] == 0.0
+
+
+def test_home_posture_values_and_bad_names():
+    # Puma 560: robotics-toolbox-python's Puma560.qr; Panda: libfranka's example start pose.
+    np.testing.assert_array_equal(home_posture("puma560"), [0, pi / 2, -pi / 2, 0, 0, 0])
+    np.testing.assert_array_equal(
+        home_posture("panda"), [0, -pi / 4, 0, -3 * pi / 4, 0, pi / 2, pi / 4]
+    )
+    np.testing.assert_array_equal(home_posture("ur5"), home_posture("ur10"))
+    # At the UR home the flange points straight down (-z), from the DH model's pose.
+    R = ur5().fk_pose(home_posture("ur5"))[:3, :3]
+    np.testing.assert_allclose(R[:, 2], [0, 0, -1], atol=1e-12)
+    with pytest.raises(ValueError, match="known arms"):
+        home_posture("kuka")

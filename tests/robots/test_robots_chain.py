@@ -8,31 +8,11 @@ import pytest
 from local_procrustes.robots import KinematicChain, arm_3dof, panda, planar_2link
 
 
-def closed_form_2link(q, l1, l2):
-    return np.column_stack(
-        [
-            l1 * np.cos(q[:, 0]) + l2 * np.cos(q[:, 0] + q[:, 1]),
-            l1 * np.sin(q[:, 0]) + l2 * np.sin(q[:, 0] + q[:, 1]),
-        ]
-    )
-
-
-def closed_form_3dof(q, l1, l2):
-    r = l1 * np.cos(q[:, 1]) + l2 * np.cos(q[:, 1] + q[:, 2])
-    return np.column_stack(
-        [
-            np.cos(q[:, 0]) * r,
-            np.sin(q[:, 0]) * r,
-            l1 * np.sin(q[:, 1]) + l2 * np.sin(q[:, 1] + q[:, 2]),
-        ]
-    )
-
-
 @pytest.mark.parametrize("l1,l2", [(0.3, 0.25), (0.6, 0.2), (1.5, 0.1)])
-def test_planar_2link_matches_closed_form(l1, l2):
+def test_planar_2link_matches_closed_form(l1, l2, two_link_fk):
     arm = planar_2link(l1, l2)
     q = arm.sample(2000, random_state=0)
-    np.testing.assert_allclose(arm.fk(q), closed_form_2link(q, l1, l2), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(arm.fk(q), two_link_fk(q, l1, l2), rtol=0, atol=1e-12)
     assert arm.n_joints == 2 and arm.n_outputs == 2
     np.testing.assert_array_equal(arm.limits, [[0, pi / 2], [0, pi]])
 
@@ -45,10 +25,10 @@ def test_planar_2link_matches_closed_form(l1, l2):
         (0.3, 0.6, ((-pi, pi), (-pi, pi), (-pi, pi))),
     ],
 )
-def test_arm_3dof_matches_closed_form(l1, l2, limits):
+def test_arm_3dof_matches_closed_form(l1, l2, limits, three_dof_fk):
     arm = arm_3dof(l1, l2, limits)
     q = arm.sample(2000, random_state=1)
-    np.testing.assert_allclose(arm.fk(q), closed_form_3dof(q, l1, l2), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(arm.fk(q), three_dof_fk(q, l1, l2), rtol=0, atol=1e-12)
     assert arm.n_outputs == 3
 
 
@@ -99,10 +79,13 @@ def test_sample_uniform_within_limits_and_deterministic():
     se = span / np.sqrt(12 * q.shape[0])
     assert np.all(np.abs(q.mean(axis=0) - arm.limits.mean(axis=1)) < 4 * se)
     np.testing.assert_array_equal(q, arm.sample(20_000, random_state=5))
-    np.testing.assert_array_equal(
-        arm.sample(10, random_state=np.random.default_rng(1)),
-        arm.sample(10, random_state=np.random.default_rng(1)),
-    )
+    # A Generator is used as given: its stream advances (two calls differ) and the draws are
+    # exactly rng.uniform(low, high) of an identically seeded Generator.
+    rng = np.random.default_rng(1)
+    first, second = arm.sample(10, random_state=rng), arm.sample(10, random_state=rng)
+    assert not np.array_equal(first, second)
+    expected = np.random.default_rng(1).uniform(arm.limits[:, 0], arm.limits[:, 1], (20, 3))
+    np.testing.assert_array_equal(np.vstack([first, second]), expected)
 
 
 def test_grid_covers_limits():
@@ -298,3 +281,25 @@ def test_with_limits_keeps_geometry_and_leaves_original_alone():
     assert narrow.out_of_limits == "clip" and arm.out_of_limits == "raise"
     np.testing.assert_array_equal(arm.limits[0], [-np.pi / 2, np.pi / 2])
     np.testing.assert_array_equal(narrow.fk([[1.0, 0.3, 0.4]]), arm.fk([[0.5, 0.3, 0.4]]))
+
+
+def test_public_interface_of_the_normal_form():
+    # What solve_ik reads: F_0..F_n and the revolute mask, read-only so no consumer can bend
+    # the chain. For the planar 2-link arm F_1 = Tx(l1) and F_2 = Tx(l2) (standard DH, alpha 0).
+    arm = planar_2link(0.3, 0.25)
+    assert arm.transforms.shape == (3, 4, 4) and arm.transforms.flags.c_contiguous
+    np.testing.assert_array_equal(arm.transforms[0], np.eye(4))
+    np.testing.assert_array_equal(arm.transforms[1][:3, 3], [0.3, 0.0, 0.0])
+    np.testing.assert_array_equal(arm.transforms[2][:3, 3], [0.25, 0.0, 0.0])
+    np.testing.assert_array_equal(arm.revolute, [True, True])
+    with pytest.raises(ValueError, match="read-only"):
+        arm.transforms[0, 0, 0] = 2.0
+    with pytest.raises(ValueError, match="read-only"):
+        arm.revolute[0] = False
+    rebuilt = KinematicChain.from_transforms(arm.transforms, limits=arm.limits, planar=True)
+    q = arm.sample(50, random_state=0)
+    np.testing.assert_array_equal(rebuilt.fk(q), arm.fk(q))
+    prismatic = KinematicChain([[0, 0, 0, 0], [0.1, 0, 0, 0]], "RP", limits=[(0, 1), (0, 1)])
+    np.testing.assert_array_equal(prismatic.revolute, [True, False])
+    # The chain knows nothing of IK (robots.ik sits on top of it).
+    assert not hasattr(arm, "ik")

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from local_procrustes.robots import arm_3dof, from_urdf
+from local_procrustes.robots import arm_3dof, from_urdf, solve_ik
 
 pytest.importorskip("yourdfpy", reason="yourdfpy is not installed (pip install '.[urdf]')")
 
@@ -31,7 +31,7 @@ def test_urdf_from_string_and_sub_chain():
     r = 0.3 * np.cos(q[:, 1])
     expected = np.column_stack([np.cos(q[:, 0]) * r, np.sin(q[:, 0]) * r, 0.3 * np.sin(q[:, 1])])
     np.testing.assert_allclose(elbow.fk(q), expected, atol=1e-12)
-    _, ok, _ = full.ik(full.fk(q), np.clip(q + 0.1, *full.limits.T))
+    ok = solve_ik(full, full.fk(q), np.clip(q + 0.1, *full.limits.T)).success
     assert ok.all()
 
 

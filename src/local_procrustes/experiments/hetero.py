@@ -18,10 +18,10 @@ one PCA per side, J = the narrower width unless set) and three pairs are run:
 For the real arms correspondences are by end-effector position in the
 workspace both reach (:func:`local_procrustes.datasets.workspace_pairs`), and
 every arm works in a task domain: each joint within ``task_half_width`` rad of
-a nominal posture (UR: ``(0, -π/2, π/2, -π/2, -π/2, 0)``; Panda: its
-"ready" pose), with the UR bases placed so that the nominal end effectors of
-all arms coincide. Unreachable candidates are counted (``n_unreachable``) and
-dropped.
+a nominal posture (:func:`local_procrustes.robots.home_posture`; UR:
+``(0, -π/2, π/2, -π/2, -π/2, 0)``; Panda: its "ready" pose), with the UR bases
+placed so that the nominal end effectors of all arms coincide. Unreachable
+candidates are counted (``n_unreachable``) and dropped.
 
 For every pair and training size: the mapping error of the transferred
 end-effector positions (and of whole rows) on source points in the shared
@@ -50,7 +50,16 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..robots import KinematicChain, arm_3dof, panda, planar_2link, ur5, ur10
+from ..robots import (
+    KinematicChain,
+    arm_3dof,
+    home_posture,
+    panda,
+    planar_2link,
+    solve_ik,
+    ur5,
+    ur10,
+)
 from ..transfer import no_transfer, transfer_and_evaluate
 from ._common import (
     Claim,
@@ -73,8 +82,8 @@ MAPPINGS = ("pa", "lpa", "lpa_local", "lpa_full")
 """Mappings; ``lpa_full``: LPA without a shared space (rectangular local maps between the
 full widths), the reference the shared-space variants are measured against."""
 _PI = math.pi
-_UR_HOME = (0.0, -_PI / 2, _PI / 2, -_PI / 2, -_PI / 2, 0.0)
-_PANDA_READY = (0.0, -_PI / 4, 0.0, -3 * _PI / 4, 0.0, _PI / 2, _PI / 4)
+_UR_HOME = home_posture("ur5")  # the same for the UR10
+_PANDA_READY = home_posture("panda")
 _LABELS = {
     "no_transfer": "no transfer (same learner)",
     "no_transfer_krr": "no transfer, kernel ridge",
@@ -373,7 +382,7 @@ def path_for(pair: str, config: Config, random_state: int) -> Path_:
         # The mapping learnt postures solved from the prior (the middle of the joint box):
         # the source tracks the path the same way, point by point.
         prior = np.tile(source.limits.mean(axis=1), (x_path.shape[0], 1))
-        q, ok, _ = source.ik(x_path, prior)
+        q, ok, _, _ = solve_ik(source, x_path, prior)
         valid &= np.asarray(ok, bool)
     else:
         q = np.asarray(traj.q_source, dtype=float)

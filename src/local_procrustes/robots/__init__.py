@@ -1,22 +1,26 @@
 """Robots: serial kinematic chains, the paper's arms and well-known real arms.
 
 :class:`KinematicChain` gives vectorised forward kinematics (``fk``,
-``fk_pose``), position Jacobians, sampling within joint limits and damped
-least-squares inverse kinematics (``ik``). The paper's arms are
+``fk_pose``), position Jacobians and sampling within joint limits;
+:func:`solve_ik` is damped least-squares inverse kinematics on top of it,
+returning an :class:`IKResult`. The paper's arms are
 :func:`planar_2link` (Sec. IV-A) and :func:`arm_3dof` (Sec. IV-B/C); real arms
-are :func:`puma560`, :func:`ur5`, :func:`ur10` and :func:`panda`.
+are :func:`puma560`, :func:`ur5`, :func:`ur10` and :func:`panda`, with their
+working postures from :func:`home_posture`.
 :func:`from_urdf` reads a chain from a URDF file (optional extra ``urdf``).
 """
 
-from .arms import arm_3dof, panda, planar_2link, puma560, ur5, ur10
+from .arms import arm_3dof, home_posture, panda, planar_2link, puma560, ur5, ur10
 from .chain import KinematicChain
-from .ik import solve_ik
+from .ik import IKResult, solve_ik
 from .urdf import from_urdf
 
 __all__ = [
+    "IKResult",
     "KinematicChain",
     "arm_3dof",
     "from_urdf",
+    "home_posture",
     "panda",
     "planar_2link",
     "puma560",

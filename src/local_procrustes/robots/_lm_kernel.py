@@ -167,7 +167,10 @@ def _step(J, e, lam, q, low, high, cap):
 
 @njit(cache=True)
 def lm_one(fixed, revolute, low, high, cap, m, x_target, q0, tol, max_iter, lam0, q_out):
-    """Levenberg–Marquardt from q0 towards x_target; writes q_out, returns the residual."""
+    """Levenberg–Marquardt from q0 towards x_target; writes q_out, returns (residual, iterations).
+
+    An iteration is one trial step (one forward-kinematics and Jacobian evaluation).
+    """
     n = q0.shape[0]
     q = np.empty(n)
     for i in range(n):
@@ -182,9 +185,11 @@ def lm_one(fixed, revolute, low, high, cap, m, x_target, q0, tol, max_iter, lam0
     qn = np.empty(n)
     lam = lam0
     stall = 0
+    iterations = 0
     for _ in range(max_iter):
         if err <= tol:
             break
+        iterations += 1
         dq = _step(J, e, lam, q, low, high, cap)
         for i in range(n):
             qn[i] = min(max(q[i] + dq[i], low[i]), high[i])
@@ -206,18 +211,21 @@ def lm_one(fixed, revolute, low, high, cap, m, x_target, q0, tol, max_iter, lam0
             if lam >= LAMBDA_MAX:
                 break
     q_out[:] = q
-    return err
+    return err, iterations
 
 
 @njit(cache=True)
 def lm_batch(fixed, revolute, low, high, cap, m, X, Q0, tol, max_iter, lam0):
-    """lm_one for every row of X (N, m) from the seeds Q0 (N, n)."""
+    """lm_one for every row of X (N, m) from the seeds Q0 (N, n): (Q, residuals, iterations)."""
     N, n = Q0.shape
     Q = np.empty((N, n))
     err = np.empty(N)
+    iterations = np.empty(N, dtype=np.int64)
     for k in range(N):
-        err[k] = lm_one(fixed, revolute, low, high, cap, m, X[k], Q0[k], tol, max_iter, lam0, Q[k])
-    return Q, err
+        err[k], iterations[k] = lm_one(
+            fixed, revolute, low, high, cap, m, X[k], Q0[k], tol, max_iter, lam0, Q[k]
+        )
+    return Q, err, iterations
 
 
 @njit(cache=True)
@@ -229,12 +237,14 @@ def lm_track(
     The seed is the linear extrapolation of the last two solutions; a failed
     point is retried from the previous solution, then ``q_start``, then the
     rows of ``random_seeds[t]`` (shape (N, >= restarts, n)), ``restarts``
-    attempts in all, keeping the best.
+    attempts in all, keeping the best. Returns (Q, residuals, iterations), the
+    iterations of a point summed over its attempts.
     """
     N = X.shape[0]
     n = q_start.shape[0]
     Q = np.empty((N, n))
     err = np.empty(N)
+    iterations = np.zeros(N, dtype=np.int64)
     seed = np.empty(n)
     tmp = np.empty(n)
     for t in range(N):
@@ -245,7 +255,8 @@ def lm_track(
         else:
             for i in range(n):
                 seed[i] = min(max(2.0 * Q[t - 1, i] - Q[t - 2, i], low[i]), high[i])
-        e = lm_one(fixed, revolute, low, high, cap, m, X[t], seed, tol, max_iter, lam0, Q[t])
+        e, it = lm_one(fixed, revolute, low, high, cap, m, X[t], seed, tol, max_iter, lam0, Q[t])
+        iterations[t] += it
         n_fallback = 2 if t >= 2 else 1
         attempt = 0
         while e > tol and attempt < restarts:
@@ -256,10 +267,13 @@ def lm_track(
                     seed[:] = q_start
             else:
                 seed[:] = random_seeds[t, attempt - n_fallback]
-            er = lm_one(fixed, revolute, low, high, cap, m, X[t], seed, tol, max_iter, lam0, tmp)
+            er, it = lm_one(
+                fixed, revolute, low, high, cap, m, X[t], seed, tol, max_iter, lam0, tmp
+            )
+            iterations[t] += it
             if er < e:
                 Q[t] = tmp
                 e = er
             attempt += 1
         err[t] = e
-    return Q, err
+    return Q, err, iterations

@@ -2,6 +2,7 @@
 
 Every constructor returns a :class:`KinematicChain` whose end effector is a
 position (the paper's ``x``); ``tool`` adds an optional constant offset.
+:func:`home_posture` gives the real arms' working ("home"/"ready") postures.
 """
 
 from __future__ import annotations
@@ -13,9 +14,42 @@ import numpy as np
 from .._validation import check_real
 from .chain import KinematicChain, _as_transform
 
-__all__ = ["arm_3dof", "panda", "planar_2link", "puma560", "ur5", "ur10"]
+__all__ = ["arm_3dof", "home_posture", "panda", "planar_2link", "puma560", "ur5", "ur10"]
 
 _DEG = pi / 180.0
+
+# Joint angles (rad) of each real arm's working posture; see home_posture for the sources.
+_UR_HOME = (0.0, -pi / 2, pi / 2, -pi / 2, -pi / 2, 0.0)
+_HOME = {
+    "puma560": (0.0, pi / 2, -pi / 2, 0.0, 0.0, 0.0),
+    "ur5": _UR_HOME,
+    "ur10": _UR_HOME,
+    "panda": (0.0, -pi / 4, 0.0, -3 * pi / 4, 0.0, pi / 2, pi / 4),
+}
+
+
+def home_posture(name: str) -> np.ndarray:
+    """The working posture of a real arm, a fresh (n_joints,) array in radians.
+
+    * ``"puma560"``: ``(0, π/2, -π/2, 0, 0, 0)``, the "ready" posture ``qr`` of
+      Robotics Toolbox for Python's ``Puma560`` (arm straight up).
+    * ``"ur5"``, ``"ur10"``: ``(0, -π/2, π/2, -π/2, -π/2, 0)``, elbow up with the
+      flange pointing down, in front of the base (UR's own zero posture is the
+      arm stretched out horizontally, on the edge of its workspace).
+    * ``"panda"``: ``(0, -π/4, 0, -3π/4, 0, π/2, π/4)``, the start posture of
+      libfranka's example programs (the flange above the table, pointing down).
+
+    Parameters
+    ----------
+    name : {"puma560", "ur5", "ur10", "panda"}
+
+    Returns
+    -------
+    ndarray of shape (n_joints,)
+    """
+    if name not in _HOME:
+        raise ValueError(f"no home posture for {name!r}; known arms: {', '.join(sorted(_HOME))}.")
+    return np.array(_HOME[name], dtype=np.float64)
 
 
 def _check_links(**links: float) -> None:

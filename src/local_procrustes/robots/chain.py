@@ -1,5 +1,9 @@
 """Serial kinematic chains: vectorised forward kinematics, Jacobians and sampling.
 
+Inverse kinematics lives in :mod:`.ik`, on top of this module: a chain knows
+nothing of IK, and IK reads a chain only through its public interface
+(``transforms``, ``revolute``, ``limits``, ``n_outputs``).
+
 A chain is stored in one normal form that covers standard and modified
 Denavit–Hartenberg tables and URDF joint trees alike::
 
@@ -19,12 +23,11 @@ vector operations on N-long arrays instead of N small matrix products.
 from __future__ import annotations
 
 import copy
-import numbers
 from collections.abc import Sequence
 
 import numpy as np
 
-from .._validation import as_2d_float, check_choice, check_int
+from .._validation import as_2d_float, as_generator, as_rows, check_choice, check_int
 
 __all__ = ["KinematicChain"]
 
@@ -44,35 +47,6 @@ _SNAP = 1e-15
 # a solution that sits on a bound must not be reported as out of limits).
 _LIMIT_SLACK = 1e-12
 _MAX_GRID = 50_000_000
-
-
-def _rng(random_state) -> np.random.Generator:
-    """A NumPy Generator from None, an int, a RandomState or a Generator.
-
-    A RandomState (scikit-learn's convention) seeds a new Generator from its
-    stream, so passing the same RandomState twice gives different draws, as usual.
-    """
-    if isinstance(random_state, np.random.Generator):
-        return random_state
-    if isinstance(random_state, np.random.RandomState):
-        return np.random.default_rng(random_state.randint(0, 2**32 - 1, dtype=np.uint64))
-    if random_state is None or (
-        isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool)
-    ):
-        return np.random.default_rng(random_state)
-    raise TypeError(
-        "random_state must be None, an int, a numpy RandomState or Generator; got "
-        f"{random_state!r}."
-    )
-
-
-def _as_rows(values, name: str) -> tuple[np.ndarray, bool]:
-    """`values` as a finite float (N, k) array, a 1-D input read as one row; and whether it was 1-D.
-
-    The caller checks the width k (joints or end-effector coordinates).
-    """
-    was_1d = np.ndim(values) == 1
-    return as_2d_float(np.reshape(values, (1, -1)) if was_1d else values, name), was_1d
 
 
 def _snap(T: np.ndarray) -> np.ndarray:
@@ -168,7 +142,9 @@ def _parse_limits(limits, types: tuple[str, ...]) -> np.ndarray:
 
 
 class KinematicChain:
-    """A serial robot arm: forward kinematics, position Jacobian, sampling and IK.
+    """A serial robot arm: forward kinematics, position Jacobian and sampling.
+
+    Inverse kinematics: :func:`local_procrustes.robots.solve_ik`.
 
     Parameters
     ----------
@@ -206,6 +182,10 @@ class KinematicChain:
         2 for planar chains, else 3 (end-effector position only).
     limits : ndarray of shape (n_joints, 2)
     joint_types : tuple of str
+    transforms : ndarray of shape (n_joints + 1, 4, 4)
+        The constant transforms ``F_0 … F_n`` of the normal form (read-only).
+    revolute : ndarray of bool, shape (n_joints,)
+        Which joints are revolute (the others are prismatic; read-only).
     dh : ndarray of shape (n_joints, 4) or None
         None for chains built from joint transforms (e.g. from a URDF file).
 
@@ -311,9 +291,12 @@ class KinematicChain:
         if not isinstance(planar, bool | np.bool_):
             raise TypeError(f"planar must be True or False; got {planar!r}.")
         self._fixed = [_snap(F) for F in fixed]
-        self._fixed_arr = np.ascontiguousarray(np.stack(self._fixed))  # for the compiled IK
+        # One contiguous read-only stack: what compiled consumers such as the IK kernel take.
+        self._transforms = np.ascontiguousarray(np.stack(self._fixed))
+        self._transforms.setflags(write=False)
         self.joint_types = types
         self._revolute = np.array([t == _REVOLUTE for t in types])
+        self._revolute.setflags(write=False)
         self.limits = _parse_limits(limits, types)
         self.limits.setflags(write=False)
         self.out_of_limits = out_of_limits
@@ -347,6 +330,16 @@ class KinematicChain:
         """Width of ``fk``'s output: 2 (x, y) for planar chains, else 3 (x, y, z)."""
         return 2 if self.planar else 3
 
+    @property
+    def transforms(self) -> np.ndarray:
+        """The constant transforms ``F_0 … F_n`` (n_joints + 1, 4, 4), read-only."""
+        return self._transforms
+
+    @property
+    def revolute(self) -> np.ndarray:
+        """Read-only boolean mask (n_joints,): True for a revolute joint, False for a prismatic."""
+        return self._revolute
+
     def __repr__(self) -> str:
         kind = "planar " if self.planar else ""
         types = "".join("R" if r else "P" for r in self._revolute)
@@ -356,7 +349,7 @@ class KinematicChain:
 
     def _check_q(self, q, name: str = "q", *, policy: str | None = None):
         """Return (q as (N, n_joints) float array, input_was_1d)."""
-        arr, was_1d = _as_rows(q, name)
+        arr, was_1d = as_rows(q, name)
         if arr.shape[1] != self.n_joints:
             raise ValueError(
                 f"{name} must have {self.n_joints} columns (one per joint); got shape "
@@ -472,7 +465,7 @@ class KinematicChain:
     def sample(self, n: int, random_state=None) -> np.ndarray:
         """``n`` configurations drawn uniformly within the joint limits, shape (n, n_joints)."""
         check_int(n, "n", low=1)
-        rng = _rng(random_state)
+        rng = as_generator(random_state)
         return rng.uniform(self.limits[:, 0], self.limits[:, 1], size=(n, self.n_joints))
 
     def grid(self, k: int) -> np.ndarray:
@@ -499,59 +492,6 @@ class KinematicChain:
         return np.all(
             (arr >= self.limits[:, 0] - slack[:, 0]) & (arr <= self.limits[:, 1] + slack[:, 1]),
             axis=1,
-        )
-
-    # -- inverse kinematics ---------------------------------------------------------------------
-
-    def ik(
-        self,
-        x_targets,
-        q0,
-        *,
-        tol: float = 1e-10,
-        max_iter: int | None = None,
-        damping: float = 1e-3,
-        restarts: int = 3,
-        random_state=0,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position inverse kinematics by damped least squares (Levenberg–Marquardt).
-
-        Parameters
-        ----------
-        x_targets : array-like of shape (N, n_outputs)
-        q0 : array-like of shape (n_joints,) or (N, n_joints)
-            One seed: trajectory mode (targets tracked in order, each seeded from
-            the previous solutions). One seed per target: batch mode.
-        tol : float, default=1e-10
-            Success threshold on the position residual (metres).
-        max_iter : int, optional
-            Iterations per attempt (default 100).
-        damping : float, default=1e-3
-            Initial damping (metres); adapted per target.
-        restarts : int, default=3
-            Extra attempts for failed targets (deterministic seeds, see ``random_state``).
-        random_state : int, RandomState, Generator or None, default=0
-
-        Returns
-        -------
-        q : ndarray (N, n_joints), within the limits
-        success : ndarray of bool (N,)
-        residual : ndarray (N,), ``||fk(q) - x_target||``
-
-        Unreachable targets give ``success=False`` and the smallest residual
-        found. Full description: :func:`local_procrustes.robots.solve_ik`.
-        """
-        from .ik import solve_ik
-
-        return solve_ik(
-            self,
-            x_targets,
-            q0,
-            tol=tol,
-            max_iter=max_iter,
-            damping=damping,
-            restarts=restarts,
-            random_state=random_state,
         )
 
 

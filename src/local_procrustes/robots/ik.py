@@ -12,32 +12,62 @@ points outward is frozen for that step and the step is recomputed without it.
 The iterations run in a compiled (numba) loop over the targets
 (:mod:`._lm_kernel`): NumPy's per-call overhead would otherwise dominate
 these tiny steps, in batch and even more in trajectory mode.
+
+This module sits on top of :mod:`.chain` and reads a chain through its public
+interface only (``transforms``, ``revolute``, ``limits``, ``n_outputs``); the
+chain knows nothing of IK (the split of robotics-toolbox-python's ``ETS`` and
+``IK`` modules).
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from .._validation import check_int, check_real
+from .._validation import as_generator, as_rows, check_int, check_real
 from . import _lm_kernel as _kernel
-from .chain import KinematicChain, _as_rows, _rng
+from .chain import KinematicChain
 
-__all__ = ["solve_ik"]
+__all__ = ["IKResult", "solve_ik"]
 
 _MAX_STEP = 0.5  # largest change of one joint per iteration (rad or m), a crude trust region
+
+
+class IKResult(NamedTuple):
+    """What :func:`solve_ik` found, one entry per target (scalars for a single 1-D target).
+
+    Attributes
+    ----------
+    q : ndarray of shape (N, n_joints)
+        Solutions within the joint limits (for a failed target, the best
+        configuration found).
+    success : ndarray of bool, shape (N,)
+        ``residual <= tol``.
+    residual : ndarray of shape (N,)
+        ``||fk(q) - x_target||`` in metres.
+    iterations : ndarray of int, shape (N,)
+        Levenberg–Marquardt iterations spent on each target, summed over its
+        attempts (restarts included).
+    """
+
+    q: np.ndarray
+    success: np.ndarray
+    residual: np.ndarray
+    iterations: np.ndarray
 
 
 def _kernel_args(chain: KinematicChain):
     low = np.ascontiguousarray(chain.limits[:, 0])
     high = np.ascontiguousarray(chain.limits[:, 1])
     cap = np.minimum(_MAX_STEP, np.maximum(0.5 * (high - low), 1e-300))
-    return chain._fixed_arr, chain._revolute, low, high, cap, chain.n_outputs
+    return chain.transforms, chain.revolute, low, high, cap, chain.n_outputs
 
 
 def _lm(
     chain: KinematicChain, X: np.ndarray, Q: np.ndarray, tol: float, max_iter: int, lam0: float
 ):
-    """Levenberg–Marquardt from seeds Q (N, n) for every target; returns (q, residual)."""
+    """Levenberg–Marquardt from seeds Q (N, n) for every target: (q, residual, iterations)."""
     return _kernel.lm_batch(
         *_kernel_args(chain),
         np.ascontiguousarray(X),
@@ -49,7 +79,7 @@ def _lm(
 
 
 def _check_targets(chain: KinematicChain, x_targets):
-    X, was_1d = _as_rows(x_targets, "x_targets")
+    X, was_1d = as_rows(x_targets, "x_targets")
     if X.shape[1] != chain.n_outputs:
         raise ValueError(
             f"x_targets must have {chain.n_outputs} columns (the chain's end-effector "
@@ -69,7 +99,7 @@ def solve_ik(
     damping: float = 1e-3,
     restarts: int = 3,
     random_state=0,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> IKResult:
     """Joint configurations that put the end effector on the targets.
 
     Parameters
@@ -100,17 +130,20 @@ def solve_ik(
 
     Returns
     -------
-    q : ndarray of shape (N, n_joints)
-        Solutions within the joint limits (for a failed target, the best
-        configuration found).
-    success : ndarray of bool, shape (N,)
-        ``residual <= tol``.
-    residual : ndarray of shape (N,)
-        ``||fk(q) - x_target||``. Unreachable targets get success False and
-        their smallest residual found, never an exception.
+    IKResult
+        ``(q, success, residual, iterations)``, see :class:`IKResult`.
+        Unreachable targets get success False and their smallest residual
+        found, never an exception. A 1-D ``x_targets`` (one target) gives q of
+        shape (n_joints,) and scalar success, residual and iterations.
 
-    A 1-D ``x_targets`` (one target) gives q of shape (n_joints,), and a scalar
-    success and residual.
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from local_procrustes.robots import planar_2link, solve_ik
+    >>> arm = planar_2link(0.3, 0.25)
+    >>> result = solve_ik(arm, arm.fk(np.array([[0.4, 0.9]])), np.array([[0.5, 0.5]]))
+    >>> bool(result.success[0]), np.round(result.q, 6)
+    (True, array([[0.4, 0.9]]))
     """
     X, single = _check_targets(chain, x_targets)
     check_real(tol, "tol", low=0.0, low_inclusive=False)
@@ -128,7 +161,7 @@ def solve_ik(
     if not np.all(np.isfinite(q0)):
         raise ValueError("q0 must hold finite numbers (no NaN or infinity).")
     low, high = chain.limits[:, 0], chain.limits[:, 1]
-    rng = _rng(random_state)
+    rng = as_generator(random_state)
 
     if q0.ndim == 2:
         if q0.shape[0] != X.shape[0]:
@@ -136,19 +169,20 @@ def solve_ik(
                 f"batch mode needs one seed per target: q0 has {q0.shape[0]} rows but x_targets "
                 f"has {X.shape[0]}."
             )
-        q, err = _lm(chain, X, q0, tol, max_iter, damping)
+        q, err, iterations = _lm(chain, X, q0, tol, max_iter, damping)
         for _ in range(restarts):
             fail = np.flatnonzero(err > tol)
             if fail.size == 0:
                 break
             seeds = rng.uniform(low, high, size=(fail.size, n))
-            q_r, err_r = _lm(chain, X[fail], seeds, tol, max_iter, damping)
+            q_r, err_r, it_r = _lm(chain, X[fail], seeds, tol, max_iter, damping)
+            iterations[fail] += it_r
             better = err_r < err[fail]
             q[fail[better]], err[fail[better]] = q_r[better], err_r[better]
     else:
         q_start = np.clip(q0, low, high)
         random_seeds = rng.uniform(low, high, size=(X.shape[0], restarts, n))
-        q, err = _kernel.lm_track(
+        q, err, iterations = _kernel.lm_track(
             *_kernel_args(chain),
             np.ascontiguousarray(X),
             np.ascontiguousarray(q_start),
@@ -160,5 +194,5 @@ def solve_ik(
         )
     success = err <= tol
     if single:
-        return q[0], success[0], float(err[0])
-    return q, success, err
+        return IKResult(q[0], bool(success[0]), float(err[0]), int(iterations[0]))
+    return IKResult(q, success, err, iterations)

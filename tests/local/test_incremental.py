@@ -1,14 +1,11 @@
+"""Incremental LPA (``partial_fit``): the update rules of ``local/_incremental.py``."""
+
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
 from local_procrustes import LocalProcrustes, load
-from local_procrustes._incremental import (
-    group_moments,
-    merge_moments,
-    procrustes_from_moments,
-)
-from local_procrustes.procrustes import fit_procrustes
+from local_procrustes.local import _incremental
 
 
 def piecewise_affine(n, seed):
@@ -24,35 +21,8 @@ def piecewise_affine(n, seed):
     return Xs, Xt
 
 
-def rmse(est, Xs, Xt):
-    return float(np.sqrt(np.mean(np.sum((est.predict(Xs) - Xt) ** 2, axis=1))))
-
-
-def test_moments_merge_exactly_in_any_order():
-    rng = np.random.default_rng(0)
-    U = rng.normal(size=(60, 3)) * [1, 10, 0.1] + 5.0
-    full = group_moments(U, np.ones((60, 1)))
-    parts = [group_moments(U[i : i + 20], np.ones((20, 1))) for i in (40, 0, 20)]
-    acc = parts[0]
-    for part in parts[1:]:
-        acc = merge_moments(*acc, *part)
-    for a, b in zip(acc, full, strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-10)
-
-
-def test_procrustes_from_moments_equals_the_fit_on_rows():
-    rng = np.random.default_rng(1)
-    Xs = rng.normal(size=(50, 4))
-    Xt = Xs @ rng.normal(size=(4, 3)) + rng.normal(scale=0.1, size=(50, 3))
-    _, mean, scatter = group_moments(np.hstack([Xs, Xt]), np.ones((50, 1)))
-    fit = procrustes_from_moments(mean[0], scatter[0] / 50, 4, 1e-12)
-    ref = fit_procrustes(Xs, Xt, 1e-12)
-    np.testing.assert_allclose(fit["coef_"], ref.coef, atol=1e-10)
-    np.testing.assert_allclose(fit["intercept_"], ref.intercept, atol=1e-10)
-
-
 @pytest.mark.parametrize("order", ["random", "sorted"])
-def test_stream_matches_batch_on_piecewise_affine_map(order):
+def test_stream_matches_batch_on_piecewise_affine_map(order, ee_rmse):
     Xs, Xt = piecewise_affine(800, seed=0)
     Xq, Xq_t = piecewise_affine(2000, seed=1)
     params = dict(c_min=1e-6, n_min=10, random_state=0)
@@ -66,7 +36,7 @@ def test_stream_matches_batch_on_piecewise_affine_map(order):
     assert stream.n_seen_ == 800
     # Separated exact pieces: the batch model is exact (up to the mixture's
     # far tails, ~1e-9), and so must be the streamed one.
-    assert rmse(batch, Xq, Xq_t) < 1e-7
+    assert ee_rmse(batch.predict(Xq), Xq_t) < 1e-7
     np.testing.assert_allclose(stream.predict(Xq), Xq_t, atol=1e-6)
 
 
@@ -129,9 +99,33 @@ def test_support_and_return_support():
     Y, sup = est.predict(Xs[:50], return_support=True)
     np.testing.assert_array_equal(Y, est.predict(Xs[:50]))
     np.testing.assert_allclose(sup.log_likelihood, est.score_samples(Xs[:50]))
-    assert np.all((sup.mass > 0) & (sup.mass <= 1))
+    # With n_components_predict = 1 the mass is each row's largest responsibility (eq. 9)
+    # of the full mixture (the same fit: n_components_predict does not change it).
+    full = LocalProcrustes(c_min=1e-6, n_min=10, random_state=0).fit(Xs, Xt)
+    np.testing.assert_allclose(sup.mass, full.responsibilities(Xs[:50]).max(axis=1), rtol=1e-12)
     # The stored levels are the training pairs' own quantiles.
     train = est.score_samples(Xs)
     assert est.support_threshold(0.5) == pytest.approx(np.quantile(train, 0.5))
     far = est.support(Xs[:5] + 10.0).log_likelihood
     assert np.all(far < est.support_threshold(0.0))
+
+
+def test_an_update_returns_a_new_model_and_leaves_its_input_alone():
+    # The estimator stores what update returns; update itself writes nothing it was given.
+    Xs, Xt = piecewise_affine(200, seed=8)
+    est = LocalProcrustes(c_min=1e-6, n_min=10, random_state=0).fit(Xs, Xt)
+    stats = _incremental.Stats(**{f: getattr(est, f"{f}_") for f in _incremental.STAT_FIELDS})
+    before = {f: np.copy(getattr(stats, f)) for f in _incremental.STAT_FIELDS}
+    gmm_means = est.gmm_.means_.copy()
+    more_s, more_t = piecewise_affine(60, seed=9)
+    params = _incremental.UpdateParams(1e-6, 10, "rmse", 1e-12, 1e-6)
+    new = _incremental.update(
+        stats, est.gmm_, None, None, more_s, more_t, params=params, random_state=0
+    )
+    for f in _incremental.STAT_FIELDS:
+        np.testing.assert_array_equal(getattr(stats, f), before[f])
+    np.testing.assert_array_equal(est.gmm_.means_, gmm_means)
+    assert new.gmm is not est.gmm_
+    assert new.stats.n_seen == 260 and new.stats.n_updates == 1
+    assert new.labels.shape == (60,)
+    assert new.maps.coef.shape == (new.stats.K, 2, 2)

@@ -1,10 +1,10 @@
-"""Mappings between spaces of different widths through a shared latent space (issue 7)."""
+"""Shared-width projections (``_projection.py``) and the mappings fitted through them (issue 7)."""
 
 import numpy as np
 import pytest
 
 from local_procrustes import LocalProcrustes, Procrustes, load
-from local_procrustes._shared_space import compose, fit_projection, project
+from local_procrustes._projection import compose, fit_projection, project
 from local_procrustes.experiments.hetero import Config, toy_pairs
 
 
@@ -49,6 +49,8 @@ def test_pa_shared_space_drops_off_subspace_noise():
     shared = Procrustes(shared_dim=3).fit(noisy, Xt)
     Xq = source(rng.normal(size=(200, 3)))
     err = np.sqrt(np.mean((shared.predict(Xq) - target_of(Xq)) ** 2))
+    # The noise (1e-3 a coordinate) is far below the data's spread (~1): what reaches the
+    # prediction is the in-subspace noise, so the error stays well under 1 % of the spread.
     assert err < 1e-2 * np.std(Xt)
 
 
@@ -63,17 +65,17 @@ def test_equal_widths_full_shared_dim_matches_plain_pa():
     np.testing.assert_allclose(full.predict(Xs), plain.predict(Xs), atol=1e-9)
 
 
-def test_shared_dim_none_is_bit_for_bit_the_old_behaviour():
+def test_projection_is_ignored_without_shared_dim():
+    # (That shared_dim=None leaves the numbers of older versions unchanged is
+    # tests/test_legacy_models.py's job.)
     rng = np.random.default_rng(2)
     Xs = rng.uniform(-1, 1, size=(200, 3))
     Xt = np.column_stack([Xs[:, 0], np.abs(Xs[:, 1]), Xs[:, 2] ** 2])
     a = LocalProcrustes(c_min=1e-3, n_min=20, random_state=0).fit(Xs, Xt)
     b = LocalProcrustes(c_min=1e-3, n_min=20, random_state=0, projection="local").fit(Xs, Xt)
     assert a.shared_projection_source_ is None and a.local_projection_source_ is None
+    assert b.local_projection_source_ is None
     np.testing.assert_array_equal(a.predict(Xs), b.predict(Xs))
-    np.testing.assert_array_equal(
-        Procrustes().fit(Xs, Xt).coef_, Procrustes(1e-12).fit(Xs, Xt).coef_
-    )
 
 
 def test_compose_matches_step_by_step_projection():
@@ -82,7 +84,7 @@ def test_compose_matches_step_by_step_projection():
     src, tgt = fit_projection(Xs, 2), fit_projection(Xt, 2)
     coef, intercept = rng.normal(size=(2, 2)), rng.normal(size=2)
     full_coef, full_intercept = compose(coef, intercept, src, tgt)
-    step = tgt.mean + (project(Xs, src) @ coef.T + intercept) @ tgt.components
+    step = tgt.mean + (project(Xs, src.mean, src.components) @ coef.T + intercept) @ tgt.components
     np.testing.assert_allclose(Xs @ full_coef.T + full_intercept, step, atol=1e-12)
 
 
@@ -101,7 +103,7 @@ def toy():
 
 
 @pytest.mark.parametrize("projection", ["global", "local"])
-def test_lpa_different_widths_3dof_to_2link(toy, projection):
+def test_lpa_different_widths_3dof_to_2link(toy, projection, ee_rmse):
     (train, test) = toy
     assert train.Z_source.shape == (600, 6) and train.Z_target.shape == (600, 4)
     assert train.n_candidates == 600 + train.n_unreachable
@@ -112,11 +114,9 @@ def test_lpa_different_widths_3dof_to_2link(toy, projection):
     assert pred.shape == test.Z_target.shape
     assert lpa.coef_.shape == (lpa.n_clusters_, 4, 6)
     assert lpa.A_.shape == (lpa.n_clusters_, 4, 4)
-    err_x = np.sqrt(np.mean(np.sum((pred[:, 2:] - test.Z_target[:, 2:]) ** 2, axis=1)))
+    err_x = ee_rmse(pred[:, 2:], test.Z_target[:, 2:])
     pa = Procrustes(shared_dim=4).fit(train.Z_source, train.Z_target)
-    err_pa = np.sqrt(
-        np.mean(np.sum((pa.predict(test.Z_source)[:, 2:] - test.Z_target[:, 2:]) ** 2, axis=1))
-    )
+    err_pa = ee_rmse(pa.predict(test.Z_source)[:, 2:], test.Z_target[:, 2:])
     # The relation is non-linear: local maps must beat one linear map clearly.
     assert lpa.n_clusters_ > 1
     assert err_x < 0.5 * err_pa
@@ -190,7 +190,7 @@ def test_persistence_round_trip(toy, tmp_path, projection, latent_dim):
     )
 
 
-def test_old_files_without_shared_space_still_load(tmp_path):
+def test_files_without_shared_space_round_trip(tmp_path):
     rng = np.random.default_rng(6)
     Xs = rng.normal(size=(80, 3))
     lpa = LocalProcrustes(n_min=10, random_state=0).fit(Xs, Xs**2)

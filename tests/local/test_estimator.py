@@ -1,24 +1,20 @@
+"""LocalProcrustes as a whole: Algorithm 1, prediction (eqs. 9-10), parameters and input checks."""
+
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
-from sklearn.mixture import GaussianMixture
 
 from local_procrustes import LocalProcrustes, Procrustes
-from local_procrustes import local as lpa_module
+from local_procrustes.datasets import paired_samples
+from local_procrustes.local import _mixture, _split
+from local_procrustes.robots import planar_2link
 
-
-def two_link(n, seed=0, lengths=(0.3, 0.25)):
-    """Rows [theta1, theta2, x, y] of the paper's planar 2-link arm (Sec. IV-A)."""
-    rng = np.random.default_rng(seed)
-    q = rng.uniform([0.0, 0.0], [np.pi / 2, np.pi], size=(n, 2))
-    l1, l2 = lengths
-    x = l1 * np.cos(q[:, 0]) + l2 * np.cos(q.sum(axis=1))
-    y = l1 * np.sin(q[:, 0]) + l2 * np.sin(q.sum(axis=1))
-    return np.column_stack([q, x, y])
+# The paper's 2-link pair (Sec. IV-A): links 0.3/0.25 m -> 0.6/0.2 m; rows [theta1, theta2, x, y].
+SOURCE, TARGET = planar_2link(0.3, 0.25), planar_2link(0.6, 0.2)
 
 
 def arm_pairs(n, seed=0):
-    return two_link(n, seed, (0.3, 0.25)), two_link(n, seed, (0.6, 0.2))
+    return paired_samples(SOURCE, TARGET, n, random_state=seed)
 
 
 @pytest.fixture(scope="module")
@@ -63,12 +59,14 @@ def test_recovers_well_separated_affine_pieces():
     np.testing.assert_allclose(lpa.predict(Xq), truth(Xq, q_piece), atol=1e-8)
 
 
-def test_beats_pa_on_the_arm(fitted):
+def test_beats_pa_on_the_arm(fitted, ee_rmse):
     model, Xs, Xt = fitted
     Xq, Yq = arm_pairs(2000, seed=9)
-    err_lpa = np.sqrt(np.mean((model.predict(Xq) - Yq)[:, 2:] ** 2))
-    err_pa = np.sqrt(np.mean((Procrustes().fit(Xs, Xt).predict(Xq) - Yq)[:, 2:] ** 2))
+    err_lpa = ee_rmse(model.predict(Xq)[:, 2:], Yq[:, 2:])
+    err_pa = ee_rmse(Procrustes().fit(Xs, Xt).predict(Xq)[:, 2:], Yq[:, 2:])
     assert model.n_clusters_ > 1
+    # BENCHMARKS.md, "Mapping": on this pair LPA's error is a fraction of PA's
+    # (N = 100: 8.6 vs 27.3 mm; N = 800: 0.63 vs 26.9 mm).
     assert err_lpa < 0.5 * err_pa
 
 
@@ -91,37 +89,9 @@ def test_predict_is_eq_10(fitted):
     np.testing.assert_allclose(model.coef_[k] @ z + model.intercept_[k], composed, atol=1e-12)
 
 
-def test_mixture_terms_match_scikit_learn(fitted):
-    # The vectorised log-densities (eqs. 6, 7, 9) against the stock GaussianMixture.
-    model, _, _ = fitted
-    Xq, _ = arm_pairs(200, seed=5)
-    Z = model.pca_.transform(Xq)
-    stock = GaussianMixture(n_components=model.n_clusters_, covariance_type="full")
-    for name in ("weights_", "means_", "covariances_", "precisions_cholesky_", "precisions_"):
-        setattr(stock, name, getattr(model.gmm_, name))
-    np.testing.assert_allclose(model.score_samples(Xq), stock.score_samples(Z), atol=1e-8)
-    np.testing.assert_allclose(model.responsibilities(Xq), stock.predict_proba(Z), atol=1e-8)
-
-
-def test_vectorised_em_equals_stock_em():
-    rng = np.random.default_rng(0)
-    Z = np.concatenate([rng.normal(c, 0.3, size=(60, 2)) for c in ([0, 0], [2, 1], [0, 3])])
-    init = {
-        "weights_init": np.full(3, 1 / 3),
-        "means_init": np.array([[0.2, 0.1], [1.8, 1.0], [0.1, 2.8]]),
-        "precisions_init": np.stack([np.eye(2) * 5] * 3),
-    }
-    kw = dict(n_components=3, tol=1e-10, max_iter=30, reg_covar=1e-6, **init)
-    fast = lpa_module._VectorisedGaussianMixture(init_params="random_from_data", **kw).fit(Z)
-    stock = GaussianMixture(**kw).fit(Z)
-    np.testing.assert_allclose(fast.means_, stock.means_, atol=1e-9)
-    np.testing.assert_allclose(fast.covariances_, stock.covariances_, atol=1e-9)
-    np.testing.assert_allclose(fast.weights_, stock.weights_, atol=1e-9)
-
-
 # -- Algorithm 2 and the fitted attributes -------------------------------------
 def test_fitted_attributes(fitted):
-    model, Xs, _ = fitted
+    model, Xs, Xt = fitted
     K = model.n_clusters_
     assert model.labels_.shape == (Xs.shape[0],)
     assert set(np.unique(model.labels_)) == set(range(K))
@@ -141,44 +111,16 @@ def test_fitted_attributes(fitted):
     assert model.gmm_.means_.shape == (K, 3)
     assert model.pca_.n_components_ == 3 and model.pca_target_.n_components_ == 3
     assert model.n_features_in_ == 4 and model.n_targets_ == 4
-    assert model.n_dropped_components_ >= 0
     np.testing.assert_allclose(model.gmm_.weights_.sum(), 1.0)
-
-
-def test_split_respects_n_min_and_c_min():
-    Xs, Xt = arm_pairs(400, seed=2)
-
-    def split(c_min, n_min):
-        return lpa_module._split_clusters(
-            Xs,
-            Xt,
-            c_min=c_min,
-            n_min=n_min,
-            cluster_error="rmse",
-            random_state=np.random.RandomState(0),
+    # labels_ is the hard assignment of Sec. III-A: each pair's most responsible component.
+    np.testing.assert_array_equal(model.labels_, model.responsibilities(Xs).argmax(axis=1))
+    # cluster_errors_ is eq. 8 of every final cluster, in the latent spaces.
+    Zs, Zt = model.pca_.transform(Xs), model.pca_target_.transform(Xt)
+    for k in range(K):
+        idx = model.labels_ == k
+        assert model.cluster_errors_[k] == pytest.approx(
+            _split.cluster_error(Zs[idx], Zt[idx], "rmse"), rel=1e-12
         )
-
-    assert split(np.inf, 9)[1] == 1
-    for c_min in (1e-3, 0.0):
-        labels, K = split(c_min, 9)
-        counts = np.bincount(labels, minlength=K)
-        assert K > 1 and counts.min() >= 9
-    # c_min = 0 splits until n_min stops every cluster: many small clusters
-    labels, K = split(0.0, 9)
-    assert np.bincount(labels).max() < 0.1 * len(Xs)
-
-
-def test_cluster_error_paper_is_eq_8_literally():
-    rng = np.random.default_rng(0)
-    Zs = rng.normal(size=(12, 3))
-    Zt = np.sin(Zs) + 0.1 * rng.normal(size=(12, 3))
-    residual = Procrustes().fit(Zs, Zt).predict(Zs) - Zt
-    sum_sq = np.sum(residual**2)
-    paper = lpa_module._cluster_error(Zs, Zt, "paper")
-    rmse = lpa_module._cluster_error(Zs, Zt, "rmse")
-    assert paper == pytest.approx(np.sqrt(sum_sq) / 12, rel=1e-10)
-    assert rmse == pytest.approx(np.sqrt(sum_sq / 12), rel=1e-10)
-    assert paper == pytest.approx(rmse / np.sqrt(12), rel=1e-12)
 
 
 def test_paper_error_splits_less_and_is_recorded():
@@ -191,7 +133,7 @@ def test_paper_error_splits_less_and_is_recorded():
     k = 0
     idx = paper.labels_ == k
     assert paper.cluster_errors_[k] == pytest.approx(
-        lpa_module._cluster_error(Zs[idx], Zt[idx], "paper")
+        _split.cluster_error(Zs[idx], Zt[idx], "paper"), rel=1e-12
     )
 
 
@@ -205,13 +147,17 @@ def test_same_random_state_same_model():
     np.testing.assert_array_equal(a.coef_, b.coef_)
     np.testing.assert_array_equal(a.gmm_.means_, b.gmm_.means_)
     np.testing.assert_array_equal(a.predict(Xq), b.predict(Xq))
+    # ... and the seed matters: another one splits differently (so the equality above is
+    # not that of a deterministic algorithm that ignores random_state).
+    c = LocalProcrustes(latent_dim=3, n_min=7, random_state=43).fit(Xs, Xt)
+    assert c.n_clusters_ != a.n_clusters_ or not np.array_equal(c.labels_, a.labels_)
 
 
 def test_drops_components_without_enough_points(monkeypatch):
     # Force a start with one component on a single point: EM leaves it
     # (almost) empty, so it must be dropped and the weights renormalised.
     Xs, Xt = arm_pairs(200, seed=4)
-    real_split = lpa_module._split_clusters
+    real_split = _split.split_clusters
 
     def split_with_a_tiny_cluster(Zs, Zt, **kw):
         labels, K = real_split(Zs, Zt, **kw)
@@ -219,7 +165,7 @@ def test_drops_components_without_enough_points(monkeypatch):
         labels[0] = K
         return labels, K + 1
 
-    monkeypatch.setattr(lpa_module, "_split_clusters", split_with_a_tiny_cluster)
+    monkeypatch.setattr(_split, "split_clusters", split_with_a_tiny_cluster)
     model = LocalProcrustes(latent_dim=3, n_min=7, n_init=1, random_state=0).fit(Xs, Xt)
     assert model.n_dropped_components_ >= 1
     assert model.gmm_.weights_.shape == (model.n_clusters_,)
@@ -254,7 +200,7 @@ def test_prediction_blocks_do_not_change_results(fitted, monkeypatch):
     model, _, _ = fitted
     Xq, _ = arm_pairs(1000, seed=11)
     expected = model.predict(Xq)
-    monkeypatch.setattr(lpa_module, "_BLOCK_BYTES", 4096)
+    monkeypatch.setattr(_mixture, "BLOCK_BYTES", 4096)
     np.testing.assert_allclose(model.predict(Xq), expected, rtol=0, atol=1e-14)
     np.testing.assert_allclose(
         model.score_samples(Xq[:50]), model.score_samples(Xq)[:50], rtol=1e-14
@@ -271,7 +217,7 @@ def test_prediction_memory_is_bounded(fitted):
     out = model.predict(Xq)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    assert peak < out.nbytes + 3 * lpa_module._BLOCK_BYTES
+    assert peak < out.nbytes + 3 * _mixture.BLOCK_BYTES
 
 
 def test_one_dimensional_and_rectangular_targets():
@@ -377,10 +323,12 @@ def test_demo_runs(capsys):
 
 
 # -- shrinkage of the local maps towards the global PA (variant (c) of the baselines study) ------
-def test_zero_shrinkage_is_plain_lpa_bit_for_bit(fitted):
+def test_a_vanishing_shrinkage_is_plain_lpa_bit_for_bit(fitted):
+    # tau = 1e-300 runs the blend with w_k = N_k / (N_k + 1e-300) = 1 exactly in
+    # float64, so the blended maps must be LPA's own, bit for bit.
     model, Xs, Xt = fitted
-    same = LocalProcrustes(**{**model.get_params(), "shrinkage": 0.0}).fit(Xs, Xt)
-    assert model.shrinkage == 0.0  # the default
+    assert model.shrinkage == 0.0  # the default: plain LPA
+    same = LocalProcrustes(**{**model.get_params(), "shrinkage": 1e-300}).fit(Xs, Xt)
     for name in ("coef_", "intercept_", "A_", "whitening_source_", "labels_"):
         np.testing.assert_array_equal(getattr(same, name), getattr(model, name))
     Xq, _ = arm_pairs(200, seed=8)

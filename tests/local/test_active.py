@@ -1,7 +1,9 @@
+"""Confidence and active sampling (``local/_active.py``): support, the gate, ``suggest``."""
+
 import numpy as np
 import pytest
 
-from local_procrustes import LocalProcrustes
+from local_procrustes import LocalProcrustes, Procrustes
 from local_procrustes.datasets import paired_samples
 from local_procrustes.robots import planar_2link
 from local_procrustes.transfer import make_learner, transfer_and_evaluate
@@ -11,11 +13,6 @@ SOURCE, TARGET = planar_2link(0.3, 0.25), planar_2link(0.6, 0.2)
 
 def lpa(seed=0):
     return LocalProcrustes(latent_dim=3, n_min=7, random_state=seed)
-
-
-def mapping_rmse(est, Zs, Zt):
-    err = est.predict(Zs)[:, 2:] - Zt[:, 2:]
-    return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
 
 
 @pytest.fixture(scope="module")
@@ -32,6 +29,15 @@ def test_suggest_returns_distinct_valid_indices_deterministically(fitted):
     np.testing.assert_array_equal(idx, fitted.suggest(25, cand))
     Zs, Zt = paired_samples(SOURCE, TARGET, 120, random_state=0)
     np.testing.assert_array_equal(idx, lpa().fit(Zs, Zt).suggest(25, cand))
+    # The first pick maximises weight * min(1, dist / h)^2 with a weight in [1, 2]
+    # (dist to the nearest reservoir pair, h their median nearest-neighbour
+    # distance): no candidate's distance factor exceeds twice the pick's.
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(fitted._latent(fitted.buffer_[:, :4]))
+    h = np.median(tree.query(tree.data, k=2)[0][:, 1])
+    factor = np.minimum(1.0, tree.query(fitted._latent(cand))[0] / h) ** 2
+    assert factor[idx[0]] >= 0.5 * factor.max()
 
 
 def test_suggest_prefers_unsupported_regions_and_spreads_out():
@@ -62,7 +68,7 @@ def test_suggest_input_errors(fitted):
         fitted.suggest(2, cand[:, :3])
 
 
-def test_active_beats_random_on_average():
+def test_active_beats_random_on_average(ee_rmse):
     """2-link arms: 40 random pairs, then 3 rounds of 20 pairs from a pool of 1500.
 
     Averaged in log (geometric mean over 8 runs): either strategy now and then
@@ -85,7 +91,8 @@ def test_active_beats_random_on_average():
                 else:
                     new = rng.choice(rest, 20, replace=False)
                 idx += list(new)
-            final[mode].append(mapping_rmse(lpa(run).fit(Ps[idx], Pt[idx]), Qs, Qt))
+            pred = lpa(run).fit(Ps[idx], Pt[idx]).predict(Qs)
+            final[mode].append(ee_rmse(pred[:, 2:], Qt[:, 2:]))
     assert np.mean(np.log(final["active"])) < np.mean(np.log(final["random"]))
 
 
@@ -115,8 +122,6 @@ def test_gate_drops_points_outside_the_training_support():
     )
     assert result.kept_fraction == pytest.approx(np.mean(keep))
     with pytest.raises(ValueError, match="needs a mapping with a source mixture"):
-        from local_procrustes import Procrustes
-
         transfer_and_evaluate(
             Procrustes(),
             data_s,

@@ -1,3 +1,5 @@
+"""The baselines study (``experiments/baselines/``): its estimators, LPA variants, rows, bench."""
+
 import dataclasses
 import importlib.util
 import math
@@ -8,20 +10,19 @@ import pytest
 from sklearn.linear_model import LinearRegression
 
 from local_procrustes import LocalProcrustes, Procrustes
-from local_procrustes.baselines import (
+from local_procrustes.experiments import baselines as exp
+from local_procrustes.experiments.baselines import (
+    CV_SHRINKAGES,
     LEARNERS,
     MAPPINGS,
-    FeatureTransferRegressor,
     GMRRegressor,
-    ResidualRegressor,
     SharedSpaceLocalProcrustes,
     ShrunkLocalProcrustes,
     make_learner,
     make_mapping,
 )
-from local_procrustes.experiments import baselines as exp
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # GP and MLP optimisers warn about convergence on the tiny data sets; the results are checked.
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
@@ -59,7 +60,8 @@ def test_gmr_with_one_component_is_linear_regression():
 def test_gmr_auto_components_and_1d_target():
     X, Y = _piecewise_data()
     gmr = GMRRegressor(random_state=0).fit(X, Y[:, 1])
-    assert gmr.mixture_.n_components >= 1
+    # A kink (|x0|) in the joint density: the BIC prefers more than one Gaussian.
+    assert gmr.mixture_.n_components > 1
     assert gmr.predict(X[:5]).shape == (5,)
     with pytest.raises(ValueError, match="features"):
         gmr.predict(X[:, :2])
@@ -76,47 +78,12 @@ def test_gmr_passes_sklearn_estimator_checks():
     assert failed == []
 
 
-def test_residual_regressor_adds_learned_residual_to_prior():
-    X, Y, A, b = _affine_data()
-    prior_coef = A + 0.3
-
-    def prior(Z):
-        return Z @ prior_coef.T
-
-    res = ResidualRegressor(prior, LinearRegression()).fit(X, Y)
-    Xq = np.random.default_rng(3).normal(size=(10, 3))
-    # Residual Y - prior is affine, so prior + linear residual is exact.
-    np.testing.assert_allclose(res.predict(Xq), Xq @ A.T + b, atol=1e-9)
-
-
-def test_residual_regressor_with_exact_prior_and_default_gp():
-    X, Y, _, _ = _affine_data(n=30)
-    fitted = LinearRegression().fit(X, Y)
-    res = ResidualRegressor(fitted).fit(X, Y)
-    Xq = np.random.default_rng(4).normal(size=(10, 3))
-    np.testing.assert_allclose(res.predict(Xq), fitted.predict(Xq), atol=1e-4)
-
-
-def test_feature_transfer_appends_source_outputs():
-    rng = np.random.default_rng(5)
-    theta = rng.uniform(-1, 1, size=(60, 2))
-
-    def source(t):
-        return np.column_stack([np.sin(t[:, 0]), np.cos(t[:, 1])])
-
-    # The target is affine in [theta, source(theta)]: a linear learner is exact.
-    y = 2 * source(theta)[:, 0] - theta[:, 1] + 0.5
-    est = FeatureTransferRegressor(source, LinearRegression()).fit(theta, y)
-    tq = rng.uniform(-1, 1, size=(10, 2))
-    np.testing.assert_allclose(est.predict(tq), 2 * np.sin(tq[:, 0]) - tq[:, 1] + 0.5, atol=1e-9)
-
-
 def test_shrunk_lpa_interpolates_between_lpa_and_pa():
     X, Y = _piecewise_data()
     opts = {"c_min": 1e-6, "n_min": 10, "random_state": 0}
     lpa = LocalProcrustes(**opts).fit(X, Y)
-    none = ShrunkLocalProcrustes(shrinkage=0.0, **opts).fit(X, Y)
-    full = ShrunkLocalProcrustes(shrinkage=1e15, **opts).fit(X, Y)
+    none = ShrunkLocalProcrustes(LocalProcrustes(**opts), shrinkage=0.0).fit(X, Y)
+    full = ShrunkLocalProcrustes(LocalProcrustes(**opts), shrinkage=1e15).fit(X, Y)
     pa = Procrustes().fit(X, Y)
     Xq = np.random.default_rng(6).uniform(-1, 1, size=(50, 3))
     assert lpa.n_clusters_ > 1
@@ -126,39 +93,55 @@ def test_shrunk_lpa_interpolates_between_lpa_and_pa():
 
 
 def test_fixed_shrinkage_is_the_lpa_option():
-    # The prototype only adds the CV choice; a number is LocalProcrustes(shrinkage=...).
+    # The wrapper only adds the CV choice; a number is LocalProcrustes(shrinkage=...).
     X, Y = _piecewise_data()
-    opts = {"c_min": 1e-6, "n_min": 10, "random_state": 0, "shrinkage": 5.0}
-    proto = ShrunkLocalProcrustes(**opts).fit(X, Y)
-    option = LocalProcrustes(**opts).fit(X, Y)
-    np.testing.assert_array_equal(proto.coef_, option.coef_)
-    np.testing.assert_array_equal(proto.intercept_, option.intercept_)
-    counts = np.bincount(proto.labels_, minlength=proto.n_clusters_)
+    opts = {"c_min": 1e-6, "n_min": 10, "random_state": 0}
+    proto = ShrunkLocalProcrustes(LocalProcrustes(**opts), shrinkage=5.0).fit(X, Y)
+    option = LocalProcrustes(**opts, shrinkage=5.0).fit(X, Y)
+    np.testing.assert_array_equal(proto.estimator_.coef_, option.coef_)
+    np.testing.assert_array_equal(proto.estimator_.intercept_, option.intercept_)
+    counts = np.bincount(option.labels_, minlength=option.n_clusters_)
     np.testing.assert_array_equal(proto.shrink_weights_, counts / (counts + 5.0))
+
+
+def test_cv_keeps_exact_local_maps_unshrunk():
+    # Two exact affine pieces 8 apart: the local maps are exact, so any blend
+    # with the global PA only adds error, and the CV must choose 0.
+    rng = np.random.default_rng(0)
+    piece = rng.integers(0, 2, size=200)
+    X = np.array([[-4.0, 0.0], [4.0, 0.0]])[piece] + rng.uniform(-1, 1, size=(200, 2))
+    A = np.array([[[2.0, 0.5], [-0.3, 1.0]], [[0.0, -1.0], [1.5, 0.2]]])
+    Y = np.einsum("nij,nj->ni", A[piece], X) + np.array([[1.0, -2.0], [-3.0, 0.5]])[piece]
+    est = ShrunkLocalProcrustes(LocalProcrustes(c_min=1e-8, n_min=10, random_state=0)).fit(X, Y)
+    assert est.n_clusters_ >= 2
+    assert est.shrinkage_ == 0.0
+    np.testing.assert_array_equal(est.shrink_weights_, np.ones(est.n_clusters_))
+
+
+def test_cv_shrinks_noise_fitting_maps_fully():
+    # A globally affine map plus noise, cut into many small clusters (c_min = 0):
+    # the local maps fit noise and the global PA is the truth, so the CV must
+    # take the largest candidate pseudo-count.
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(200, 3))
+    Y = X @ rng.normal(size=(3, 3)) + rng.normal(scale=0.3, size=(200, 3))
+    est = ShrunkLocalProcrustes(LocalProcrustes(c_min=0.0, n_min=6, random_state=0)).fit(X, Y)
+    assert est.n_clusters_ > 5
+    assert est.shrinkage_ == max(CV_SHRINKAGES)
+    # The fitted LPA is LocalProcrustes(shrinkage=50) and cannot stream.
+    assert est.estimator_.shrinkage == max(CV_SHRINKAGES)
     with pytest.raises(ValueError, match="partial_fit does not support shrinkage"):
-        proto.partial_fit(X, Y)
+        est.estimator_.partial_fit(X, Y)
 
 
-def test_transfer_adapters_live_in_models():
-    from local_procrustes import baselines, models
-
-    assert baselines.ResidualRegressor is models.ResidualRegressor
-    assert baselines.FeatureTransferRegressor is models.FeatureTransferRegressor
-    assert baselines.make_gp is models.make_gp
-
-
-def test_shrunk_lpa_cv_picks_a_candidate():
-    X, Y = _piecewise_data(n=60)
-    est = ShrunkLocalProcrustes(c_min=1e-6, n_min=6, random_state=0).fit(X, Y)
-    assert est.shrinkage_ in (0.0, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
-    assert est.shrink_weights_.shape == (est.n_clusters_,)
-    assert np.all(np.isfinite(est.predict(X)))
-
-
-def test_shrunk_lpa_rejects_bad_shrinkage():
+def test_shrunk_lpa_rejects_bad_shrinkage_and_estimators():
     X, Y = _piecewise_data(n=60)
     with pytest.raises(ValueError, match="shrinkage"):
-        ShrunkLocalProcrustes(shrinkage=-1.0, n_min=6).fit(X, Y)
+        ShrunkLocalProcrustes(LocalProcrustes(n_min=6), shrinkage=-1.0).fit(X, Y)
+    with pytest.raises(ValueError, match="shrinkage"):
+        ShrunkLocalProcrustes(LocalProcrustes(n_min=6), shrinkage="loo").fit(X, Y)
+    with pytest.raises(TypeError, match="LocalProcrustes"):
+        ShrunkLocalProcrustes(Procrustes()).fit(X, Y)
 
 
 @pytest.mark.parametrize("space", ["joints", "standardized"])
@@ -172,7 +155,7 @@ def test_shared_space_lpa_fits_piecewise_map(space):
     assert est.n_clusters_ >= 2
     assert err < 0.5 * pa_err
     if space == "joints":
-        assert est.pca_.components_.shape == (1, 3)
+        np.testing.assert_array_equal(est.projection_components_, [[1.0, 0.0, 0.0]])
 
 
 def test_shared_space_lpa_with_infinite_c_min_is_pa():
@@ -239,8 +222,13 @@ def test_tiny_run_has_every_kind_of_row(tiny_rows):
     assert {r["method"] for r in tiny_rows if r["kind"] == "mapping"} == set(
         exp.SCALES["tiny"].mappings
     )
+    cfg = exp.SCALES["tiny"]
     for r in tiny_rows:
-        assert np.isfinite(r["rmse"]) and 0.0 <= r["success_rate"] <= 1.0
+        assert np.isfinite(r["rmse"])
+        # A success rate is a share of points (< 1 cm): of the transferred pool for
+        # a mapping, of the test set for a model.
+        n = cfg.n_source if r["kind"] == "mapping" else cfg.n_test
+        assert r["success_rate"] * n == pytest.approx(round(r["success_rate"] * n), abs=1e-9)
         assert "fit_time" not in r  # rows depend on the seed only
 
 
@@ -295,6 +283,17 @@ def test_bench_script_end_to_end_at_tiny_scale(tmp_path, monkeypatch):
     assert len(list(tmp_path.glob("baselines_*.png"))) == 6
     # A second call resumes from the saved tasks.
     assert bench.main(["--quick", "--collect", "--out", str(tmp_path)]) == 0
+
+
+def test_bench_cache_key_follows_the_configuration(tmp_path):
+    # A changed configuration must not reuse the rows saved for another one.
+    bench = _bench_module()
+    tiny = exp.SCALES["tiny"]
+    path = bench.part_path(tmp_path, "2link_clean_0", tiny, 0)
+    assert path == bench.part_path(tmp_path, "2link_clean_0", tiny, 0)
+    assert path != bench.part_path(tmp_path, "2link_clean_0", tiny, 1)
+    other = dataclasses.replace(tiny, shrinkage=5.0)
+    assert path != bench.part_path(tmp_path, "2link_clean_0", other, 0)
 
 
 def test_lpa_reproduce_baselines_tiny(tmp_path):

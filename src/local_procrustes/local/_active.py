@@ -1,5 +1,8 @@
 """Confidence and active sampling for a fitted LPA (Sec. V of the paper, made concrete).
 
+These functions read a fitted :class:`~local_procrustes.LocalProcrustes` (through
+its methods and fitted attributes) and never write it.
+
 * :func:`support`: per query point, the log-likelihood under the source mixture
   (eq. 6) and the responsibility mass of the components the prediction uses
   (eq. 9 before renormalisation; 1 unless ``n_components_predict`` is set);
@@ -13,6 +16,12 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from scipy.spatial import cKDTree
+from sklearn.utils import check_random_state
+
+from .._projection import project
+from ._kernels import log_normaliser
+from ._mixture import SUPPORT_GRID
 
 SUGGEST_SUPPORT_LEVEL = 0.05
 """Candidates below this quantile of the training pairs' own support count as unsupported."""
@@ -32,14 +41,12 @@ class Support(NamedTuple):
 
 def support(est, X: np.ndarray) -> Support:
     """Per-row support of validated source rows `X` (see :class:`Support`)."""
-    from .local import _log_normaliser
-
     n = X.shape[0]
     ll = np.empty(n)
     mass = np.ones(n)
     M = est.n_components_predict
     for start, stop, log_p in est._log_p_blocks(X):
-        norm = _log_normaliser(log_p)
+        norm = log_normaliser(log_p)
         ll[start:stop] = norm
         if M is not None and M < log_p.shape[1]:
             top = -np.partition(-log_p, M - 1, axis=1)[:, :M]
@@ -55,8 +62,6 @@ def support_threshold(est, quantile: float) -> float:
     distributed like the training pairs, and drops points in regions the
     training pairs do not reach.
     """
-    from ._incremental import SUPPORT_GRID
-
     if not 0.0 <= quantile <= 1.0:
         raise ValueError(f"the support quantile must be in [0, 1]; got {quantile!r}.")
     levels = getattr(est, "support_quantiles_", None)
@@ -93,11 +98,6 @@ def suggest(est, n: int, X: np.ndarray) -> np.ndarray:
     Cost: ``O(N K d²)`` for the weights of ``N`` candidates and ``O(n N d)``
     for the picks.
     """
-    from scipy.spatial import cKDTree
-    from sklearn.utils import check_random_state
-
-    from ._incremental import _latent_source
-
     N = X.shape[0]
     rng = check_random_state(est.random_state)
     # Candidates in a random order (fixed by random_state): ties, common since
@@ -118,7 +118,9 @@ def suggest(est, n: int, X: np.ndarray) -> np.ndarray:
     n_s = est.component_means_.shape[1]  # the reservoir's source width (shared space)
     train = getattr(est, "buffer_", None)
     if train is not None and train.shape[0] >= 2:
-        Zb = _latent_source(est, train[:, :n_s])
+        Zb = train[:, :n_s]
+        if est.pca_ is not None:
+            Zb = project(Zb, est.pca_.mean_, est.pca_.components_)
         nn, _ = cKDTree(Zb).query(Zb, k=2)
         h = float(np.median(nn[:, 1]))
         dist, _ = cKDTree(Zb).query(Z, k=1)

@@ -1,0 +1,101 @@
+"""Algorithm 2 (hierarchical 2-means splits) and the cluster error of eq. 8."""
+
+import numpy as np
+import pytest
+
+from local_procrustes import Procrustes
+from local_procrustes._linalg import group_moments
+from local_procrustes.datasets import paired_samples
+from local_procrustes.local import _split
+from local_procrustes.local._mixture import mean_log_likelihood, mixture_from_labels
+from local_procrustes.robots import planar_2link
+
+
+def arm_pairs(n, seed):
+    return paired_samples(planar_2link(0.3, 0.25), planar_2link(0.6, 0.2), n, random_state=seed)
+
+
+def split(Xs, Xt, c_min, n_min, seed=0):
+    return _split.split_clusters(
+        Xs,
+        Xt,
+        c_min=c_min,
+        n_min=n_min,
+        cluster_error_kind="rmse",
+        random_state=np.random.RandomState(seed),
+    )
+
+
+def test_split_respects_n_min_and_c_min():
+    Xs, Xt = arm_pairs(400, seed=2)
+    assert split(Xs, Xt, np.inf, 9)[1] == 1
+    for c_min in (1e-3, 0.0):
+        labels, K = split(Xs, Xt, c_min, 9)
+        counts = np.bincount(labels, minlength=K)
+        assert K > 1 and counts.min() >= 9
+    # c_min = 0 splits until n_min stops every cluster: many small clusters
+    labels, K = split(Xs, Xt, 0.0, 9)
+    assert np.bincount(labels).max() < 0.1 * len(Xs)
+
+
+def test_an_affine_map_is_never_split():
+    # Zero PA error everywhere (up to rounding, ~1e-16): c_min = 1e-9 keeps one cluster.
+    rng = np.random.default_rng(0)
+    Xs = rng.normal(size=(200, 3))
+    Xt = Xs @ rng.normal(size=(3, 3)) + 1.0
+    assert split(Xs, Xt, 1e-9, 5)[1] == 1
+
+
+def test_cluster_error_paper_is_eq_8_literally():
+    rng = np.random.default_rng(0)
+    Zs = rng.normal(size=(12, 3))
+    Zt = np.sin(Zs) + 0.1 * rng.normal(size=(12, 3))
+    residual = Procrustes().fit(Zs, Zt).predict(Zs) - Zt
+    sum_sq = np.sum(residual**2)
+    paper = _split.cluster_error(Zs, Zt, "paper")
+    rmse = _split.cluster_error(Zs, Zt, "rmse")
+    assert paper == pytest.approx(np.sqrt(sum_sq) / 12, rel=1e-10)
+    assert rmse == pytest.approx(np.sqrt(sum_sq / 12), rel=1e-10)
+    assert paper == pytest.approx(rmse / np.sqrt(12), rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["rmse", "paper"])
+def test_cluster_errors_from_moments_equal_those_from_rows(kind):
+    rng = np.random.default_rng(1)
+    U = rng.normal(size=(90, 6)) @ rng.normal(size=(6, 6))
+    labels = np.repeat(np.arange(3), 30)
+    hard = np.eye(3)[labels]
+    counts, _, scatters = group_moments(U, hard)
+    P_s, P_t = (
+        np.linalg.qr(rng.normal(size=(3, 2)))[0].T,
+        np.linalg.qr(rng.normal(size=(3, 2)))[0].T,
+    )
+    errs = _split.cluster_errors_from_moments(
+        counts, scatters / counts[:, None, None], P_s, P_t, 1e-12, kind
+    )
+    for k in range(3):
+        rows = U[labels == k]
+        ref = _split.cluster_error(rows[:, :3] @ P_s.T, rows[:, 3:] @ P_t.T, kind)
+        # The moment form cancels tr(C_tt) against the fitted part: ~1e-13 relative here.
+        assert errs[k] == pytest.approx(ref, rel=1e-9)
+
+
+def test_initial_mixture_keeps_the_best_restart():
+    Xs, Xt = arm_pairs(300, seed=3)
+    kw = dict(c_min=1e-3, n_min=8, cluster_error_kind="rmse", reg_covar=1e-6)
+    best, _ = _split.initial_mixture(Xs, Xs, Xt, n_init=4, rng=np.random.RandomState(0), **kw)
+    # Replaying the restarts' seeds: the winner has the highest log-likelihood of all four.
+    seeds = np.random.RandomState(0).randint(np.iinfo(np.int32).max, size=5)[:-1]
+    scores = []
+    for seed in seeds:
+        labels, K = _split.split_clusters(
+            Xs,
+            Xt,
+            c_min=1e-3,
+            n_min=8,
+            cluster_error_kind="rmse",
+            random_state=np.random.RandomState(seed),
+        )
+        scores.append(mean_log_likelihood(Xs, mixture_from_labels(Xs, labels, K, 1e-6)))
+    assert mean_log_likelihood(Xs, best) == max(scores)
+    assert len(set(np.round(scores, 12))) > 1  # the restarts differ, so the choice matters
