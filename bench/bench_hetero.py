@@ -31,9 +31,9 @@ import platform
 import time
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from local_procrustes import LocalProcrustes, Procrustes
+from local_procrustes._threads import limit_threads
 from local_procrustes.experiments import hetero
 
 J_VALUES = {"toy": (2, 3, 4), "ur10_ur5": (3, 6, 9), "panda_ur5": (3, 6, 9)}
@@ -152,7 +152,7 @@ def main() -> None:
     args = parser.parse_args()
     sizes, seeds = ((800,), (0,)) if args.quick else ((400, 1600), (0, 1, 2))
     print(f"# {platform.processor() or platform.machine()}, numpy {np.__version__}")
-    with threadpool_limits(limits=1):
+    with limit_threads(1):
         rows = bench(args.pairs, sizes, seeds, n_test=1000)
     print()
     print(summary(rows))

@@ -9,20 +9,34 @@ Throughput is measured as CPU time of this process (``time.process_time``),
 single thread, best of the seeds run; the machine is shared, so the load
 average is printed too.
 
+With ``--c-lib DIR`` (a clone of the original C library,
+https://github.com/ipab-slmc/lwpr, v1.2.6) the script also compiles that
+library with a small batch driver (``cc -O2``; one ctypes call trains on a
+whole epoch order or predicts a whole test set, so Python's call overhead
+stays out of its timing) and runs it on the same data, with the same sample
+orders and parameters, in the same process, giving throughput ratios that
+the machine's load affects alike.
+
     .venv/bin/python bench/bench_lwpr.py           # full (a few minutes)
     .venv/bin/python bench/bench_lwpr.py --quick   # fewer seeds and tasks
+    git clone https://github.com/ipab-slmc/lwpr /tmp/lwpr_c
+    .venv/bin/python bench/bench_lwpr.py --c-lib /tmp/lwpr_c
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import math
 import os
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
-from local_procrustes.models import LWPR
+from local_procrustes.models import LWPR, _lwpr_core
 
 # ----------------------------------------------------------------- the tasks
 
@@ -117,8 +131,123 @@ TASKS = [
 ]
 
 
-def run_task(kind, params, data_kw, seeds, quick):
-    accs, extras, rfs, ups, pps = [], [], [], [], []
+# ------------------------------------------------- the original C library
+
+_C_DRIVER = r"""
+#include <stdlib.h>
+#include <lwpr.h>
+
+void *drv_new(int n_in, int n_out, double init_d, double init_alpha, double w_gen,
+              int diag_only, int meta) {
+    LWPR_Model *m = (LWPR_Model *)malloc(sizeof(LWPR_Model));
+    if (m == NULL || !lwpr_init_model(m, n_in, n_out, "bench")) return NULL;
+    lwpr_set_init_D_spherical(m, init_d);
+    lwpr_set_init_alpha(m, init_alpha);
+    m->w_gen = w_gen;
+    m->diag_only = diag_only;
+    m->meta = meta;
+    return m;
+}
+
+int drv_train(void *p, const double *X, const double *Y, const long *order, long n) {
+    LWPR_Model *m = (LWPR_Model *)p;
+    double yp[64];
+    for (long t = 0; t < n; t++) {
+        long i = order[t];
+        if (!lwpr_update(m, X + i * m->nIn, Y + i * m->nOut, yp, NULL)) return 0;
+    }
+    return 1;
+}
+
+void drv_predict(void *p, const double *X, long n, double cutoff, double *Y) {
+    LWPR_Model *m = (LWPR_Model *)p;
+    for (long i = 0; i < n; i++)
+        lwpr_predict(m, X + i * m->nIn, cutoff, Y + i * m->nOut, NULL, NULL);
+}
+
+void drv_n_rfs(void *p, int *out) {
+    LWPR_Model *m = (LWPR_Model *)p;
+    for (int o = 0; o < m->nOut; o++) out[o] = m->sub[o].numRFS;
+}
+
+void drv_free(void *p) { lwpr_free_model((LWPR_Model *)p); free(p); }
+"""
+
+_C_CONFIG = "#define HAVE_LIBEXPAT 0\n#define NUM_THREADS 1\n#define LIBRARY_API\n"
+
+
+def build_c_library(src: Path, out_dir: Path) -> ctypes.CDLL:
+    """Compile the C library at `src` with the batch driver; load it with ctypes."""
+    (out_dir / "lwpr_config.h").write_text(_C_CONFIG)
+    (out_dir / "driver.c").write_text(_C_DRIVER)
+    names = ["lwpr", "lwpr_aux", "lwpr_math", "lwpr_mem", "lwpr_binio", "lwpr_xml"]
+    lib_path = out_dir / "liblwpr_bench.so"
+    cmd = [
+        "cc", "-O2", "-fPIC", "-shared", "-DHAVE_CONFIG_H", f"-I{out_dir}", f"-I{src / 'include'}",
+        str(out_dir / "driver.c"), *(str(src / "src" / f"{n}.c") for n in names),
+        "-lm", "-lpthread", "-o", str(lib_path),
+    ]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True)
+    lib = ctypes.CDLL(str(lib_path))
+    ptr = ctypes.c_void_p
+    f64 = np.ctypeslib.ndpointer(np.float64, flags="C")
+    i64 = np.ctypeslib.ndpointer(np.int64, flags="C")
+    lib.drv_new.restype = ptr
+    lib.drv_new.argtypes = [ctypes.c_int, ctypes.c_int] + [ctypes.c_double] * 3 + [ctypes.c_int] * 2
+    lib.drv_train.argtypes = [ptr, f64, f64, i64, ctypes.c_long]
+    lib.drv_predict.argtypes = [ptr, f64, ctypes.c_long, ctypes.c_double, f64]
+    lib.drv_n_rfs.argtypes = [ptr, np.ctypeslib.ndpointer(np.int32, flags="C")]
+    lib.drv_free.argtypes = [ptr]
+    return lib
+
+
+def run_c(lib, params, X, Y, Xt, seed, n_epochs=20):
+    """Train the C library like ``LWPR(random_state=seed, **params).fit``: same orders.
+
+    Returns (test predictions, RFs per output, updates/s, predictions/s).
+    """
+    Y = Y.reshape(len(Y), -1)
+    model = lib.drv_new(
+        X.shape[1], Y.shape[1], float(params.get("init_D", 25.0)),
+        float(params.get("init_alpha", 50.0)), float(params.get("w_gen", 0.1)),
+        int(params.get("diag_only", True)), int(params.get("meta", False)),
+    )  # fmt: skip
+    if not model:
+        raise RuntimeError("lwpr_init_model failed")
+    rng = np.random.RandomState(seed)  # as check_random_state(seed) in LWPR.fit
+    order = np.concatenate([rng.permutation(X.shape[0]) for _ in range(n_epochs)])
+    Xc, Yc = np.ascontiguousarray(X, dtype=float), np.ascontiguousarray(Y, dtype=float)
+    t0 = time.process_time()
+    if not lib.drv_train(model, Xc, Yc, order.astype(np.int64), order.size):
+        raise RuntimeError("lwpr_update failed")
+    ups = order.size / (time.process_time() - t0)
+    P = np.zeros((Xt.shape[0], Y.shape[1]))
+    reps = max(1, 10_000 // Xt.shape[0])
+    t0 = time.process_time()
+    for _ in range(reps):
+        lib.drv_predict(model, np.ascontiguousarray(Xt, dtype=float), Xt.shape[0], 1e-3, P)
+    pps = reps * Xt.shape[0] / (time.process_time() - t0)
+    rfs = np.zeros(Y.shape[1], dtype=np.int32)
+    lib.drv_n_rfs(model, rfs)
+    lib.drv_free(model)
+    return P, rfs, ups, pps
+
+
+def _accuracy(kind, P, Yt):
+    P = P.reshape(Yt.shape)
+    if kind == "cross":
+        return float(np.mean((P - Yt) ** 2) / np.var(Yt)), None
+    err = np.linalg.norm(P - Yt, axis=1)
+    return 1e3 * math.sqrt(np.mean(err**2)), 100 * float(np.mean(err < 0.01))
+
+
+def run_task(kind, params, data_kw, seeds, quick, clib=None):
+    """Ours (and the C library's, if given) on `seeds`.
+
+    Returns means of accuracy, share under 1 cm, RFs and the best
+    updates/s and predictions/s, for ours and (or None) for the C library.
+    """
+    ours, theirs = [], []
     for seed in seeds:
         if kind == "cross":
             X, Y, Xt, Yt = cross_data(seed)
@@ -129,26 +258,32 @@ def run_task(kind, params, data_kw, seeds, quick):
         model = LWPR(random_state=seed, **params)
         t0 = time.process_time()
         model.fit(X, Y)
-        ups.append(X.shape[0] * model.n_epochs / (time.process_time() - t0))
+        ups = X.shape[0] * model.n_epochs / (time.process_time() - t0)
         reps = max(1, 10_000 // Xt.shape[0])
         t0 = time.process_time()
         for _ in range(reps):
             P = model.predict(Xt)
-        pps.append(reps * Xt.shape[0] / (time.process_time() - t0))
-        if kind == "cross":
-            accs.append(np.mean((P - Yt) ** 2) / np.var(Yt))
-        else:
-            err = np.linalg.norm(P - Yt, axis=1)
-            accs.append(1e3 * math.sqrt(np.mean(err**2)))
-            extras.append(100 * np.mean(err < 0.01))
-        rfs.append(float(np.mean(model.n_receptive_fields_)))
-    return (
-        float(np.mean(accs)),
-        float(np.mean(extras)) if extras else None,
-        float(np.mean(rfs)),
-        max(ups),
-        max(pps),
-    )
+        pps = reps * Xt.shape[0] / (time.process_time() - t0)
+        acc, extra = _accuracy(kind, P, Yt)
+        ours.append((acc, extra, float(np.mean(model.n_receptive_fields_)), ups, pps))
+        if clib is not None:
+            Pc, rfs, ups_c, pps_c = run_c(clib, params, X, Y, Xt, seed)
+            acc, extra = _accuracy(kind, Pc, Yt)
+            theirs.append((acc, extra, float(np.mean(rfs)), ups_c, pps_c))
+
+    def summary(rows):
+        if not rows:
+            return None
+        acc, extra, rfs, ups, pps = zip(*rows, strict=True)
+        return (
+            float(np.mean(acc)),
+            None if extra[0] is None else float(np.mean(extra)),
+            float(np.mean(rfs)),
+            max(ups),
+            max(pps),
+        )
+
+    return summary(ours), summary(theirs)
 
 
 def fmt_rate(v):
@@ -257,40 +392,89 @@ def compare_numpy(quick: bool):
 # ---------------------------------------------------------------------- main
 
 
+def compile_kernels() -> None:
+    """Compile (or load from numba's cache) every kernel the tasks use, outside the timings.
+
+    Small calls use the generic kernels, large ones those specialised on the
+    input width (``_lwpr_core.dims_of``); both are compiled here for 1-3 inputs.
+    """
+    rng = np.random.default_rng(0)
+    saved = _lwpr_core.MIN_WORK_SPECIALISED
+    try:
+        for threshold in (saved, 0):
+            _lwpr_core.MIN_WORK_SPECIALISED = threshold
+            for n in (1, 2, 3):
+                X = rng.uniform(size=(20, n))
+                LWPR(n_epochs=1).fit(X, X[:, :1]).predict(X, return_conf=True)
+    finally:
+        _lwpr_core.MIN_WORK_SPECIALISED = saved
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer seeds and tasks")
+    parser.add_argument(
+        "--c-lib", type=Path, default=None,
+        help="clone of https://github.com/ipab-slmc/lwpr: also run the C library, same process",
+    )  # fmt: skip
+    parser.add_argument(
+        "--tasks", nargs="*", default=None, help="run only tasks whose name contains one of these"
+    )
     args = parser.parse_args()
     seeds = [0] if args.quick else [0, 1, 2]
-    LWPR(n_epochs=1).fit(np.zeros((3, 2)), np.zeros(3)).predict(np.zeros((1, 2)))  # compile
+    compile_kernels()
+    clib = None
+    if args.c_lib is not None:
+        build_dir = Path(tempfile.mkdtemp(prefix="lwpr_c_"))
+        clib = build_c_library(args.c_lib, build_dir)
     print(f"load average before: {os.getloadavg()[0]:.1f} (2 cores)\n")
     print(
         "| task (20 epochs) | ours: accuracy | C lib | ours: RFs/output | C lib | "
         "ours: updates/s | C lib | ratio | ours: predictions/s | C lib | ratio |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
+    same_process = []
     for name, kind, params, data_kw, ref, slow in TASKS:
         if args.quick and slow:
+            continue
+        if args.tasks and not any(t in name for t in args.tasks):
             continue
         # The cross task is cheap and its nMSE varies by ±20 % between seeds:
         # average over more of them.
         task_seeds = {"arm3": seeds[:1], "cross": list(range(10 if not args.quick else 3))}.get(
             kind, seeds
         )
-        acc, extra, rfs, ups, pps = run_task(kind, params, data_kw, task_seeds, args.quick)
-        unit = "nMSE" if kind == "cross" else "mm"
+        ours, theirs = run_task(kind, params, data_kw, task_seeds, args.quick, clib)
+        acc, extra, rfs, ups, pps = ours
         acc_s = f"{acc:.3f}" if kind == "cross" else f"{acc:.2f} mm"
         ref_s = f"{ref[0]:.3f}" if kind == "cross" else f"{ref[0]} mm"
         if extra is not None:
             acc_s += f", {extra:.2f} % < 1 cm"
             ref_s += f", {ref[1]} %" if ref[1] is not None else ""
-        del unit
         print(
             f"| {name} | {acc_s} | {ref_s} | {rfs:.0f} | {ref[2] or '–'} | {fmt_rate(ups)} | "
             f"{fmt_rate(ref[3])} | {fmt_ratio(ups, ref[3])} | {fmt_rate(pps)} | "
             f"{fmt_rate(ref[4])} | {fmt_ratio(pps, ref[4])} |",
             flush=True,
         )
+        if theirs is not None:
+            same_process.append((name, kind, ours, theirs))
+    if same_process:
+        print(
+            "\nSame process, same data and sample orders, C library built here (cc -O2):\n\n"
+            "| task | C here: accuracy | C here: RFs/output | C here: updates/s | ours / C | "
+            "C here: predictions/s | ours / C |\n|---|---|---|---|---|---|---|"
+        )
+        for name, kind, ours, theirs in same_process:
+            acc, extra, rfs, ups, pps = theirs
+            acc_s = f"{acc:.3f}" if kind == "cross" else f"{acc:.2f} mm"
+            if extra is not None:
+                acc_s += f", {extra:.2f} % < 1 cm"
+            print(
+                f"| {name} | {acc_s} | {rfs:.0f} | {fmt_rate(ups)} | {ours[3] / ups:.2f} | "
+                f"{fmt_rate(pps)} | {ours[4] / pps:.2f} |",
+                flush=True,
+            )
     numba_rate, numpy_rate, counts = compare_numpy(args.quick)
     print(
         f"\nupdate_D=False, 2-link defaults, one in-order pass (RFs {counts}): "

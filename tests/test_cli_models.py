@@ -46,6 +46,8 @@ def lpa_model(files):
             str(files["target"]),
             "-o",
             str(path),
+            "--method",
+            "lpa",
             "--latent-dim",
             "3",
             "--n-min",
@@ -123,6 +125,7 @@ def test_fit_sides_of_different_widths_through_a_shared_space(files, tmp_path):
     model = tmp_path / "shared.npz"
     args = ["fit", str(files["source"]), str(files["target"]), "-o", str(model)]
     args += ["--target-columns", "tq1,tq2,tx", "--shared-dim", "3", "--n-min", "7"]
+    args += ["--method", "lpa"]
     assert main(args) == 0
     out = tmp_path / "o.csv"
     assert main(["transfer", str(model), str(files["data"]), "-o", str(out), "--support"]) == 0
@@ -138,7 +141,11 @@ def test_fit_sides_of_different_widths_through_a_shared_space(files, tmp_path):
             "has no column 'q9'",
         ),
         (["fit", "{source}", "{data}", "-o", "{out}"], "must be row-paired"),
-        (["fit", "{source}", "{target}", "-o", "{out}", "--n-min", "2"], "n_min must be at least"),
+        (
+            ["fit", "{source}", "{target}", "-o", "{out}", "--method", "lpa", "--n-min", "2"],
+            "n_min must be at least",
+        ),
+        (["fit", "{source}", "{target}", "-o", "{out}", "--shared-dim", "2"], "needs --method"),
         (
             ["transfer", "{model}", "{data}", "-o", "{out}", "--columns", "id,q1"],
             "choose them with --columns",
@@ -157,3 +164,21 @@ def test_clear_errors_and_nothing_written(files, lpa_model, tmp_path, capsys, ar
     assert message in capsys.readouterr().err
     assert not out.exists()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_fit_auto_by_default_and_inspect_lists_the_candidates(files, tmp_path, capsys):
+    model = tmp_path / "auto.npz"
+    assert main(["fit", str(files["source"]), str(files["target"]), "-o", str(model)]) == 0
+    assert "picked" in capsys.readouterr().out
+    est = load(model)
+    assert type(est).__name__ == "AutoMapping"
+    assert main(["inspect", str(model)]) == 0
+    text = capsys.readouterr().out
+    assert f"picked: {est.best_}" in text
+    for name, rmse in est.validation_rmse_.items():
+        assert f"{name:<12} validation RMSE {rmse:.6g}" in text
+    out = tmp_path / "o.csv"
+    assert main(["transfer", str(model), str(files["data"]), "-o", str(out)]) == 0
+    rows, names = read_table(out)
+    assert names == TARGET_NAMES
+    np.testing.assert_allclose(rows, est.predict(files["Qs"]), rtol=0, atol=1e-12)

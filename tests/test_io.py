@@ -5,23 +5,15 @@ import numpy as np
 import pytest
 
 from local_procrustes import LocalProcrustes, Procrustes, load
-from local_procrustes._serialization import FORMAT_VERSION
+from local_procrustes._serialization import _metadata_digest, array_digest
+from local_procrustes.robots import planar_2link
 
 
 def pairs(n, seed=0):
+    """Rows [q, x] of the paper's 2-link pair (0.3/0.25 m -> 0.6/0.2 m, Sec. IV-A)."""
     rng = np.random.default_rng(seed)
     q = rng.uniform([0.0, 0.0], [np.pi / 2, np.pi], size=(n, 2))
-
-    def fk(l1, l2):
-        return np.column_stack(
-            [
-                q,
-                l1 * np.cos(q[:, 0]) + l2 * np.cos(q.sum(1)),
-                l1 * np.sin(q[:, 0]) + l2 * np.sin(q.sum(1)),
-            ]
-        )
-
-    return fk(0.3, 0.25), fk(0.6, 0.2)
+    return tuple(np.hstack([q, planar_2link(*links).fk(q)]) for links in ((0.3, 0.25), (0.6, 0.2)))
 
 
 XS, XT = pairs(200)
@@ -84,7 +76,7 @@ def test_saving_an_unfitted_model_fails(tmp_path):
 
 
 # -- malformed files (issue section 4) -------------------------------------------------
-def rewrite(path, out, *, metadata=None, arrays=None, extra=None):
+def rewrite(path, out, *, metadata=None, arrays=None, extra=None, resign=True):
     """Copy a model file, editing its metadata and arrays."""
     with np.load(path, allow_pickle=False) as archive:
         content = {key: archive[key] for key in archive.files}
@@ -93,6 +85,15 @@ def rewrite(path, out, *, metadata=None, arrays=None, extra=None):
         meta.update(metadata)
     if arrays:
         content.update(arrays)
+    if resign and "digest" in meta:
+        # a deliberate edit: record the new arrays and sign again, so that the checks
+        # after the digests are exercised
+        meta["arrays"] = {
+            k: {"dtype": v.dtype.str, "shape": list(v.shape), "sha256": array_digest(v)}
+            for k, v in {**content, **(extra or {})}.items()
+            if v.dtype.kind in "biuf"
+        }
+        meta["digest"] = _metadata_digest(meta)
     blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     np.savez(out, __metadata__=blob, **content, **(extra or {}))
     return out
@@ -137,7 +138,7 @@ def test_truncated_file(tmp_path, lpa_file):
 
 
 def test_wrong_format_version(tmp_path, lpa_file):
-    path = rewrite(lpa_file, tmp_path / "v99.npz", metadata={"format_version": FORMAT_VERSION + 98})
+    path = rewrite(lpa_file, tmp_path / "v99.npz", metadata={"format_version": 99})
     with pytest.raises(ValueError, match="format version 99"):
         load(path)
 

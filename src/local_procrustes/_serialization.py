@@ -1,13 +1,24 @@
 """The safe model file format shared by every estimator of the package.
 
-A model file is one NumPy ``.npz`` archive, read with ``allow_pickle=False``:
+A model file is one NumPy ``.npz`` archive (members stored, not compressed),
+read without pickle:
 
 * ``__metadata__``: a uint8 array holding UTF-8 JSON with the keys
   ``format`` (always ``"local-procrustes-model"``), ``format_version``,
   ``package_version``, ``class`` (the estimator's class name), ``params``
-  (the constructor parameters, JSON values only) and ``state`` (scalar fitted
-  attributes, JSON values only);
+  (the constructor parameters, JSON values only), ``state`` (scalar fitted
+  attributes, JSON values only) and, from format version 2,
+  ``arrays`` (``{name: {"dtype", "shape", "sha256"}}``, the SHA-256 of each
+  array's C-ordered bytes) and ``digest`` (the SHA-256 of the canonical JSON
+  of all the other keys);
 * every other member: one numeric fitted array, named by the estimator.
+
+At load every member's header is checked against the recorded dtype and
+shape before its data is read (a damaged header cannot make the reader
+allocate more than the file holds), then every digest is verified: a file
+with flipped bytes, a truncated file, or a member rewritten with a valid zip
+checksum is refused with a ``ValueError`` saying that the file is damaged.
+Version 1 files (no digests) still load, with the structural checks only.
 
 Nothing in a file is ever executed or unpickled: the class is looked up by
 name in a fixed table of the package's own estimators, object arrays are
@@ -17,6 +28,7 @@ interrupted save never leaves a half-written model behind.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -27,7 +39,8 @@ from typing import Any
 import numpy as np
 
 FORMAT_NAME = "local-procrustes-model"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 _METADATA_KEY = "__metadata__"
 
 
@@ -42,21 +55,63 @@ def _package_version() -> str:
         return "unknown"
 
 
+def _umask() -> int:
+    """The process's umask (read without changing it where Linux allows)."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)  # elsewhere: the only portable way is to set it and restore it
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_bytes(path: str | os.PathLike, writer) -> None:
-    """Call ``writer(file_object)`` on a temporary file, then rename it to `path`."""
+    """Call ``writer(file_object)`` on a temporary file, then rename it to `path`.
+
+    The file gets the mode any tool's new file gets (``0o666`` less the
+    umask); ``mkstemp``'s private ``0o600`` would otherwise survive the rename.
+
+    Raises
+    ------
+    IsADirectoryError
+        If `path` is an existing directory (the message names `path`).
+    """
     path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{path} is a directory: give the name of a file to write")
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as handle:
             writer(handle)
             handle.flush()
             os.fsync(handle.fileno())
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except IsADirectoryError:  # made a directory while we wrote
+            raise IsADirectoryError(
+                f"{path} is a directory: give the name of a file to write"
+            ) from None
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def array_digest(arr: np.ndarray) -> str:
+    """SHA-256 of an array's bytes in C order (the dtype and shape are recorded beside it)."""
+    return hashlib.sha256(np.ascontiguousarray(arr).data).hexdigest()
+
+
+def _metadata_digest(metadata: dict[str, Any]) -> str:
+    body = {k: v for k, v in metadata.items() if k != "digest"}
+    canonical = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 
 
 def write_model(
@@ -67,21 +122,8 @@ def write_model(
     arrays: dict[str, np.ndarray],
 ) -> None:
     """Write a model file atomically (see the module docstring for the layout)."""
-    metadata = {
-        "format": FORMAT_NAME,
-        "format_version": FORMAT_VERSION,
-        "package_version": _package_version(),
-        "class": class_name,
-        "params": params,
-        "state": state,
-    }
-    try:
-        blob = json.dumps(metadata, allow_nan=False).encode("utf-8")
-    except (TypeError, ValueError) as err:
-        raise ValueError(
-            f"cannot save {class_name}: its parameters are not JSON values ({err})"
-        ) from err
-    payload = {_METADATA_KEY: np.frombuffer(blob, dtype=np.uint8)}
+    payload = {}
+    records = {}
     for key, value in arrays.items():
         arr = np.asarray(value)
         if arr.dtype.kind not in "biuf":
@@ -89,7 +131,115 @@ def write_model(
         if key == _METADATA_KEY:
             raise ValueError(f"array name {key!r} is reserved")
         payload[key] = arr
+        records[key] = {
+            "dtype": arr.dtype.str,
+            "shape": list(arr.shape),
+            "sha256": array_digest(arr),
+        }
+    metadata = {
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "package_version": _package_version(),
+        "class": class_name,
+        "params": params,
+        "state": state,
+        "arrays": records,
+    }
+    try:
+        metadata["digest"] = _metadata_digest(metadata)
+        blob = json.dumps(metadata, allow_nan=False).encode("utf-8")
+    except (TypeError, ValueError) as err:
+        raise ValueError(
+            f"cannot save {class_name}: its parameters are not JSON values ({err})"
+        ) from err
+    payload = {_METADATA_KEY: np.frombuffer(blob, dtype=np.uint8), **payload}
     atomic_write_bytes(path, lambda handle: np.savez(handle, **payload))
+
+
+class _Damaged(Exception):
+    """A defect found by the reader itself (turned into the damaged-file ValueError)."""
+
+
+class _Pickled(Exception):
+    """An object member: the file would need unpickling."""
+
+
+def _read_member(archive: zipfile.ZipFile, info: zipfile.ZipInfo, archive_size: int):
+    """One ``.npy`` member as ``(array, dtype, shape)``, never allocating beyond the file."""
+    name = info.filename
+    if info.compress_type != zipfile.ZIP_STORED or info.file_size != info.compress_size:
+        raise _Damaged(f"member {name!r} is not stored as written")
+    if info.file_size > archive_size:
+        raise _Damaged(f"member {name!r} claims {info.file_size} bytes in a smaller file")
+    with archive.open(info) as handle:
+        version = np.lib.format.read_magic(handle)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(handle)
+        elif version == (2, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(handle)
+        else:
+            raise _Damaged(f"member {name!r} has .npy version {version}")
+        if dtype.hasobject:
+            raise _Pickled(name)
+        count = 1
+        for n in shape:
+            count *= int(n)
+        nbytes = count * dtype.itemsize
+        if handle.tell() + nbytes != info.file_size:
+            raise _Damaged(f"member {name!r} does not hold the {nbytes} bytes its header says")
+        data = handle.read(nbytes)
+        if len(data) != nbytes or handle.read(1):  # reading to the end checks the zip CRC
+            raise _Damaged(f"member {name!r} is truncated")
+    # A writable buffer, and the stored memory order kept: BLAS rounds by layout, and a
+    # loaded model must predict bit for bit what the saved one did.
+    arr = np.frombuffer(bytearray(data), dtype=dtype).reshape(shape, order="F" if fortran else "C")
+    return arr, dtype, tuple(int(n) for n in shape)
+
+
+def _read_archive(path: Path) -> tuple[dict[str, np.ndarray], dict[str, tuple]]:
+    size = path.stat().st_size
+    arrays, headers = {}, {}
+    with zipfile.ZipFile(path) as archive:
+        infos = archive.infolist()
+        if len({info.filename for info in infos}) != len(infos):
+            raise _Damaged("the archive repeats a member")
+        for info in infos:
+            if not info.filename.endswith(".npy"):
+                raise _Damaged(f"unexpected member {info.filename!r}")
+            key = info.filename[: -len(".npy")]
+            arr, dtype, shape = _read_member(archive, info, size)
+            arrays[key], headers[key] = arr, (dtype, shape)
+    return arrays, headers
+
+
+def _damaged(path: Path, detail: str) -> ValueError:
+    return ValueError(
+        f"{path} is a damaged model file ({detail}); it cannot be loaded: save the model again"
+    )
+
+
+def _verify(path: Path, metadata: dict, arrays: dict[str, np.ndarray]) -> None:
+    """Check the version 2 digests of the metadata and of every array."""
+    records = metadata.get("arrays")
+    if not isinstance(records, dict) or not isinstance(metadata.get("digest"), str):
+        raise _damaged(path, "the metadata has no digests")
+    try:
+        expected = _metadata_digest(metadata)
+    except ValueError as err:
+        raise _damaged(path, f"unreadable metadata: {err}") from err
+    if metadata["digest"] != expected:
+        raise _damaged(path, "the metadata does not match its digest")
+    if set(records) != set(arrays):
+        missing, extra = sorted(set(records) - set(arrays)), sorted(set(arrays) - set(records))
+        raise _damaged(path, f"members missing {missing}, unexpected {extra}")
+    for key, arr in arrays.items():
+        record = records[key]
+        if not isinstance(record, dict) or record.get("dtype") != arr.dtype.str:
+            raise _damaged(path, f"array {key!r} does not have the recorded dtype")
+        if record.get("shape") != list(arr.shape):
+            raise _damaged(path, f"array {key!r} does not have the recorded shape")
+        if record.get("sha256") != array_digest(arr):
+            raise _damaged(path, f"array {key!r} does not match its SHA-256 digest")
 
 
 def read_model(
@@ -102,43 +252,48 @@ def read_model(
     FileNotFoundError
         If `path` does not exist.
     ValueError
-        If the file is not a model file of this package, is corrupt or
-        truncated, has another format version, holds pickled objects, or
-        holds another class than `expected_class`.
+        If the file is not a model file of this package, is damaged (corrupt,
+        truncated, a digest does not match), has an unknown format version,
+        holds pickled objects, or holds another class than `expected_class`.
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no model file at {path}")
+    with open(path, "rb") as handle:
+        magic = handle.read(4)
     if not zipfile.is_zipfile(path):
+        if magic == b"PK\x03\x04":  # an archive that lost its end: truncated
+            raise _damaged(path, "truncated or corrupt .npz archive")
         raise ValueError(f"{path} is not a local-procrustes model file (not an .npz archive)")
-    arrays: dict[str, np.ndarray] = {}
     try:
-        with np.load(path, allow_pickle=False) as archive:
-            for key in archive.files:
-                arrays[key] = archive[key]
-    except ValueError as err:
-        if "pickle" in str(err).lower():
-            raise ValueError(
-                f"{path} holds pickled objects; model files never do, so it was not loaded"
-            ) from err
-        raise ValueError(f"{path} is corrupt or truncated: {err}") from err
-    except (OSError, EOFError, zipfile.BadZipFile, KeyError) as err:
-        raise ValueError(f"{path} is corrupt or truncated: {err}") from err
+        arrays, _ = _read_archive(path)
+    except _Pickled as err:
+        raise ValueError(
+            f"{path} holds pickled objects (member {err}); model files never do, so it was "
+            "not loaded"
+        ) from None
+    except _Damaged as err:
+        raise _damaged(path, str(err)) from None
+    except Exception as err:  # zipfile, zlib and .npy header parsing each
+        # raise their own types (BadZipFile, zlib.error, SyntaxError, TokenError, ...)
+        raise _damaged(path, f"{type(err).__name__}: {err}") from err
     blob = arrays.pop(_METADATA_KEY, None)
     if blob is None or blob.dtype != np.uint8 or blob.ndim != 1:
         raise ValueError(f"{path} has no metadata: not a local-procrustes model file")
     try:
         metadata = json.loads(blob.tobytes().decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{path} has unreadable metadata: {err}") from err
+    except (UnicodeDecodeError, ValueError, RecursionError) as err:
+        raise _damaged(path, f"unreadable metadata: {err}") from err
     if not isinstance(metadata, dict) or metadata.get("format") != FORMAT_NAME:
         raise ValueError(f"{path} is not a local-procrustes model file")
     version = metadata.get("format_version")
-    if version != FORMAT_VERSION:
+    if version not in READABLE_VERSIONS or isinstance(version, bool):
         raise ValueError(
             f"{path} has model format version {version!r}; this version of local-procrustes "
-            f"reads version {FORMAT_VERSION} only"
+            f"reads versions {', '.join(map(str, READABLE_VERSIONS))}"
         )
+    if version >= 2 or "digest" in metadata:
+        _verify(path, metadata, arrays)
     class_name = metadata.get("class")
     params = metadata.get("params")
     state = metadata.get("state")
@@ -235,6 +390,14 @@ class SerializableMixin:
         try:
             est = cls(**params)
             est._set_state(state, arrays)
-        except (KeyError, TypeError, ValueError, IndexError) as err:
+        except (
+            KeyError,
+            TypeError,
+            ValueError,
+            IndexError,
+            AttributeError,
+            ArithmeticError,
+        ) as err:
+            # a version 1 file has no digests: a damaged value shows up here, if at all
             raise ValueError(f"{path} holds an inconsistent {cls.__name__} model: {err}") from err
         return est

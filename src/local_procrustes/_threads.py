@@ -10,17 +10,23 @@ sweeps run one task a worker. Everything that limits threads goes through
 
 from __future__ import annotations
 
+import sys
+
 from threadpoolctl import ThreadpoolController
 
-_CONTROLLERS: list[ThreadpoolController] = []
+# (number of loaded Python modules, controller): BLAS/OpenMP libraries arrive with
+# imports (Pinocchio brings libgomp, for one), so a controller built before such an
+# import would not see them; rebuilding it on every call would cost more than a small fit.
+_CACHE: list[tuple[int, ThreadpoolController]] = []
 
 
 def limit_threads(n_threads: int = 1):
     """Context limiting every BLAS and OpenMP pool to `n_threads` threads.
 
-    The controller that inspects the loaded libraries is built once (building
-    it costs ~15 ms, more than a small fit).
+    The controller that inspects the loaded libraries (~15 ms to build) is reused
+    until a module has been imported since it was built.
     """
-    if not _CONTROLLERS:
-        _CONTROLLERS.append(ThreadpoolController())
-    return _CONTROLLERS[0].limit(limits=n_threads)
+    n_modules = len(sys.modules)
+    if not _CACHE or _CACHE[0][0] != n_modules:
+        _CACHE[:] = [(n_modules, ThreadpoolController())]
+    return _CACHE[0][1].limit(limits=n_threads)

@@ -98,11 +98,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="the built-in two-arm demo")
-    demo.add_argument("--n-train", type=int, default=200)
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--n-train", type=_positive_int, default=200)
+    demo.add_argument("--seed", type=_non_negative_int, default=0)
     demo.set_defaults(func=_demo)
     _add_reproduce_parser(sub)
     _add_model_parsers(sub)
+    _add_pair_parser(sub)
     return parser
 
 
@@ -157,12 +158,24 @@ def _fit_model(args: argparse.Namespace) -> int:
     try:
         Xs, source_names = read_table(args.source, _columns_arg(args.source_columns))
         Xt, target_names = read_table(args.target, _columns_arg(args.target_columns))
-        if Xs.shape[0] != Xt.shape[0]:
+        if args.pairs is not None:
+            Xs, Xt = _rows_of_pairs(args.pairs, Xs, Xt)
+        elif Xs.shape[0] != Xt.shape[0]:
             raise ValueError(
                 f"the tables must be row-paired: {args.source} has {Xs.shape[0]} rows and "
-                f"{args.target} has {Xt.shape[0]}"
+                f"{args.target} has {Xt.shape[0]} (or name the pairs with --pairs)"
             )
-        if args.method == "pa":
+        if args.method == "auto":
+            from .mappings import AutoMapping
+
+            if args.shared_dim is not None:
+                raise ValueError("--shared-dim needs --method pa or lpa")
+            est = AutoMapping(random_state=args.seed)
+        elif args.method == "gp":
+            from .mappings import LocalGPMapping
+
+            est = LocalGPMapping(random_state=args.seed)
+        elif args.method == "pa":
             from . import Procrustes
 
             est = Procrustes(shared_dim=args.shared_dim)
@@ -186,7 +199,10 @@ def _fit_model(args: argparse.Namespace) -> int:
         return _model_error("fit", err)
     err = est.predict(Xs).reshape(Xt.shape) - Xt
     rmse = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
-    extra = f", {est.n_clusters_} clusters" if hasattr(est, "n_clusters_") else ""
+    n_clusters = getattr(est, "n_clusters_", None)
+    extra = "" if n_clusters is None else f", {n_clusters} clusters"
+    if hasattr(est, "best_"):
+        extra += f", picked {est.best_} (lpa inspect lists every candidate)"
     print(
         f"fitted {type(est).__name__} on {Xs.shape[0]} pairs{extra}: "
         f"[{', '.join(source_names)}] -> [{', '.join(target_names)}]; "
@@ -199,69 +215,107 @@ def _load_mapping(path: str):
     from .io import load
 
     est = load(path)
-    if not hasattr(est, "n_targets_") or not hasattr(est, "coef_"):
-        raise ValueError(f"{path} holds a {type(est).__name__}, not a mapping (PA or LPA)")
+    is_mapping = hasattr(est, "coef_") or hasattr(est, "copy_from_")
+    if not hasattr(est, "n_targets_") or not is_mapping:
+        raise ValueError(f"{path} holds a {type(est).__name__}, not a mapping (PA, LPA, GP, auto)")
     return est
 
 
-def _read_source_rows(est, path: str, columns: str | None):
-    """Rows of `path` in the model's source columns: --columns, else by name, else all."""
-    from .io import read_table
+def _source_table(est, path: str, columns: str | None):
+    """`path` opened in the model's source columns: --columns, else by name, else all."""
+    from .io import open_table
 
     spec = _columns_arg(columns)
     names = getattr(est, "source_columns_", None)
     if spec is None and names is not None:
-        _, header = read_table(path)
+        header = open_table(path).names  # the header only: nothing else is read
         if all(name in header for name in names):
             spec = names
-    data, used = read_table(path, spec)
-    if data.shape[1] != est.n_features_in_:
+    table = open_table(path, spec)
+    if len(table.names) != est.n_features_in_:
         expected = f" ({', '.join(names)})" if names else ""
         raise ValueError(
-            f"{path} gives {data.shape[1]} columns ({', '.join(used)}), but the model maps "
-            f"{est.n_features_in_} source columns{expected}; choose them with --columns"
+            f"{path} gives {len(table.names)} columns ({', '.join(table.names)}), but the model "
+            f"maps {est.n_features_in_} source columns{expected}; choose them with --columns"
         )
-    return data
+    return table
+
+
+def _read_source_rows(est, path: str, columns: str | None):
+    """All rows of `path` in the model's source columns (see :func:`_source_table`)."""
+    import numpy as np
+
+    return np.concatenate(list(_source_table(est, path, columns)), axis=0)
+
+
+def _progress(table, label: str):
+    """A bar in bytes of the input, on a terminal only (a log file gets no bar)."""
+    from tqdm import tqdm
+
+    return tqdm(
+        total=table.size,
+        unit="B",
+        unit_scale=True,
+        unit_divisor=1024,
+        desc=label,
+        file=sys.stderr,
+        disable=not sys.stderr.isatty(),
+        leave=False,
+    )
 
 
 def _transfer_rows(args: argparse.Namespace) -> int:
-    """``lpa transfer``: map source rows with a saved model, optionally gated by support."""
+    """``lpa transfer``: map source rows with a saved model, optionally gated by support.
+
+    The rows stream through in chunks (:func:`local_procrustes.io.open_table`), so a log of
+    any length runs in bounded memory; the output appears only when every row is written.
+    """
     import numpy as np
 
-    from .io import write_table
+    from .io import TableWriter
 
+    n_rows = n_kept = 0
     try:
         if args.min_support is not None and args.min_log_likelihood is not None:
             raise ValueError("give at most one of --min-support and --min-log-likelihood")
         est = _load_mapping(args.model)
-        X = _read_source_rows(est, args.data, args.columns)
+        table = _source_table(est, args.data, args.columns)
         gated = args.min_support is not None or args.min_log_likelihood is not None
         if (gated or args.support) and not hasattr(est, "support"):
             raise ValueError(
                 f"{args.model} holds a {type(est).__name__}, which has no support; "
                 "--support, --min-support and --min-log-likelihood need an LPA model"
             )
-        out = est.predict(X).reshape(X.shape[0], est.n_targets_)
-        names = getattr(est, "target_columns_", None) or [f"t{j}" for j in range(out.shape[1])]
-        keep = np.ones(X.shape[0], dtype=bool)
-        if args.support or gated:
-            log_likelihood = est.support(X).log_likelihood
         if gated:
             if args.min_support is not None:
                 threshold = est.support_threshold(args.min_support)
                 rule = f"the {args.min_support:g} quantile of the training pairs' support"
             else:
                 threshold, rule = args.min_log_likelihood, "given"
-            keep = log_likelihood >= threshold
+        names = getattr(est, "target_columns_", None) or [f"t{j}" for j in range(est.n_targets_)]
         if args.support:
-            out = np.column_stack([out, log_likelihood])
             names = [*names, "support"]
-        write_table(args.output, out[keep], names)
+        with TableWriter(args.output, names) as writer, _progress(table, "lpa transfer") as bar:
+            for X in table:
+                out = est.predict(X).reshape(X.shape[0], est.n_targets_)
+                keep = slice(None)
+                if args.support or gated:
+                    log_likelihood = est.support(X).log_likelihood
+                if gated:
+                    keep = log_likelihood >= threshold
+                if args.support:
+                    out = np.column_stack([out, log_likelihood])
+                writer.write(out[keep])
+                n_rows += X.shape[0]
+                bar.update(table.position() - bar.n)
+        n_kept = writer.n_rows
     except (OSError, ValueError, TypeError) as err:
         return _model_error("transfer", err)
-    message = f"transferred {int(keep.sum())} of {X.shape[0]} rows to {args.output}"
+    message = f"transferred {n_kept} of {n_rows} rows to {args.output}"
     if gated:
-        message += f" (kept {keep.mean():.1%}: log-likelihood >= {threshold:.6g}, {rule})"
+        message += (
+            f" (kept {n_kept / max(n_rows, 1):.1%}: log-likelihood >= {threshold:.6g}, {rule})"
+        )
     print(message)
     return 0
 
@@ -309,7 +363,29 @@ def _inspect_model(args: argparse.Namespace) -> int:
     ]
     params = est.get_params()
     lines.append("  parameters: " + ", ".join(f"{k}={v!r}" for k, v in sorted(params.items())))
-    if hasattr(est, "n_clusters_"):
+    if hasattr(est, "validation_rmse_"):
+        n_val = est.n_validation_
+        how = (
+            f"by the error on {n_val} held-out pairs ({est.n_splits} folds)"
+            if n_val
+            else "too few pairs to hold out"
+        )
+        lines.append(f"  picked: {est.best_} ({type(est.estimator_).__name__}), {how}")
+        for name, rmse in sorted(est.validation_rmse_.items(), key=lambda item: item[1]):
+            mark = " <- picked" if name == est.best_ else ""
+            lines.append(
+                f"    {name:<12} validation RMSE {rmse:.6g}, max error "
+                f"{est.validation_max_error_[name]:.6g}{mark}"
+            )
+        est = est.estimator_
+    if hasattr(est, "length_scales_"):
+        copied = [int(c) for c in np.flatnonzero(est.copy_from_ >= 0)]
+        n_experts, size = est.expert_index_.shape
+        lines.append(
+            f"  GP: base {est.base_}, {n_experts} expert(s) of {size} pairs, copied target "
+            f"columns {copied or 'none'}, support radius {est.support_radius_:.4g}"
+        )
+    if hasattr(est, "cluster_errors_"):
         errors = est.cluster_errors_
         lines.append(f"  clusters: {est.n_clusters_}")
         counts = getattr(est, "pair_counts_", None)
@@ -347,9 +423,16 @@ def _add_model_parsers(sub) -> None:
     fit.add_argument("-o", "--output", required=True, help="model file to write (.npz)")
     fit.add_argument("--source-columns", metavar="COLS", help=f"source columns ({cols})")
     fit.add_argument("--target-columns", metavar="COLS", help=f"target columns ({cols})")
-    fit.add_argument("--method", choices=["lpa", "pa"], default="lpa")
+    fit.add_argument(
+        "--method",
+        choices=["auto", "lpa", "pa", "gp"],
+        default="auto",
+        help="auto (default): the lowest error on held-out folds of the pairs among PA, LPA "
+        "and GP-corrected maps (lpa inspect lists them); lpa: the paper's LPA (the LPA options "
+        "below apply to it only); pa; gp: a base map plus local GP experts",
+    )
     fit.add_argument("--latent-dim", type=_positive_int, default=None, help="PCA latent width")
-    fit.add_argument("--c-min", type=float, default=1e-3, help="split threshold c_min (eq. 8)")
+    fit.add_argument("--c-min", type=_number, default=1e-3, help="split threshold c_min (eq. 8)")
     fit.add_argument("--n-min", type=_positive_int, default=None, help="minimum cluster size")
     fit.add_argument("--n-init", type=_positive_int, default=3)
     fit.add_argument("--cluster-error", choices=["rmse", "paper"], default="rmse")
@@ -360,6 +443,12 @@ def _add_model_parsers(sub) -> None:
         help="width of a shared PCA space, for sides of different widths",
     )
     fit.add_argument("--seed", type=_non_negative_int, default=0, help="random_state")
+    fit.add_argument(
+        "--pairs",
+        metavar="PAIRS.csv",
+        help="fit on the rows these pairs name (columns source_row,target_row, as written "
+        "by lpa pair) instead of pairing the rows by position",
+    )
     fit.set_defaults(func=_fit_model)
 
     tr = sub.add_parser(
@@ -379,7 +468,7 @@ def _add_model_parsers(sub) -> None:
         help="drop rows whose support is below the Q quantile (0..1) of the training pairs'",
     )
     tr.add_argument(
-        "--min-log-likelihood", type=float, metavar="V", help="drop rows with support below V"
+        "--min-log-likelihood", type=_number, metavar="V", help="drop rows with support below V"
     )
     tr.add_argument(
         "--support", action="store_true", help="add a last column 'support' (log-likelihood)"
@@ -404,25 +493,184 @@ def _add_model_parsers(sub) -> None:
     ins.set_defaults(func=_inspect_model)
 
 
+def _rows_of_pairs(path: str, Xs, Xt):
+    """The rows of two tables that the pairs file at `path` names (``lpa fit --pairs``)."""
+    import numpy as np
+
+    from .io import read_table
+
+    data, names = read_table(path)
+    cols = [names.index(c) for c in ("source_row", "target_row") if c in names]
+    if len(cols) != 2:
+        if data.shape[1] < 2:
+            raise ValueError(f"{path} must have columns source_row,target_row (from lpa pair)")
+        cols = [0, 1]
+    idx = data[:, cols]
+    if np.any(idx != np.round(idx)):
+        raise ValueError(f"{path}: row indices must be whole numbers")
+    idx = idx.astype(np.int64)
+    for k, (label, n) in enumerate((("source", Xs.shape[0]), ("target", Xt.shape[0]))):
+        bad = (idx[:, k] < 0) | (idx[:, k] >= n)
+        if bad.any():
+            line = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"{path}, pair {line + 1}: {label} row {idx[line, k]} is outside the {n} data "
+                f"rows of the {label} table (0-based indices)"
+            )
+    return Xs[idx[:, 0]], Xt[idx[:, 1]]
+
+
+def _match_arg(text: str | None):
+    """``'a,b:c,d'`` -> (['a', 'b'], ['c', 'd'])."""
+    if text is None:
+        return None
+    if text.count(":") != 1:
+        raise ValueError(f"--match must be S_COLS:T_COLS (one ':'); got {text!r}")
+    left, right = text.split(":")
+    return _columns_arg(left), _columns_arg(right)
+
+
+def _pair_rows(args: argparse.Namespace) -> int:
+    """``lpa pair``: find pairs of rows of two logs, write source_row,target_row,confidence."""
+    from .correspondence import pair_by_task_space, pair_by_time, pair_unpaired
+    from .io import read_table, write_table
+
+    try:
+        Xs, s_names = read_table(args.source, _columns_arg(args.source_columns))
+        Xt, t_names = read_table(args.target, _columns_arg(args.target_columns))
+        if args.by == "unpaired":
+            if args.match is not None:
+                raise ValueError(
+                    "--match is for --by time and --by task; unpaired logs share "
+                    "no columns (choose them with --source/--target-columns)"
+                )
+            found = pair_unpaired(Xs, Xt, soft=args.soft, random_state=args.seed)
+        else:
+            match = _match_arg(args.match)
+            if match is None:
+                common = [n for n in s_names if n in t_names]
+                if not common:
+                    raise ValueError(
+                        f"{args.source} and {args.target} have no column names in common; "
+                        "name the compared columns with --match S_COLS:T_COLS"
+                    )
+                match = (common, common)
+            if len(match[0]) != len(match[1]):
+                raise ValueError(
+                    f"--match compares {len(match[0])} source with {len(match[1])} target "
+                    "columns; give as many on each side"
+                )
+            S = _columns_of(Xs, s_names, match[0], args.source)
+            T = _columns_of(Xt, t_names, match[1], args.target)
+            if args.by == "time":
+                found = pair_by_time(S, T, max_offset=args.max_offset)
+            else:
+                if args.tol is None:
+                    raise ValueError("--by task needs --tol, the largest distance of a pair")
+                found = pair_by_task_space(S, T, args.tol, ratio=args.ratio)
+        write_table(args.output, found.as_table(), ["source_row", "target_row", "confidence"])
+    except (OSError, ValueError, TypeError) as err:
+        return _model_error("pair", err)
+    print(
+        f"{len(found)} pairs ({args.by}): {found.fraction_source:.1%} of the {found.n_source} "
+        f"source rows and {found.fraction_target:.1%} of the {found.n_target} target rows "
+        f"matched; wrote {args.output}"
+    )
+    return 0
+
+
+def _columns_of(X, names: list[str], wanted: list[str], path: str):
+    """Columns `wanted` (names or 0-based indices) of the already chosen columns of a table."""
+    idx = []
+    for item in wanted:
+        if item in names:
+            idx.append(names.index(item))
+        elif item.lstrip("-").isdigit() and -len(names) <= int(item) < len(names):
+            idx.append(int(item) % len(names))
+        else:
+            raise ValueError(
+                f"{path} has no column {item!r} among the columns taking part ({', '.join(names)})"
+            )
+    return X[:, idx]
+
+
+def _add_pair_parser(sub) -> None:
+    cols = "comma-separated column names or 0-based indices"
+    pair = sub.add_parser(
+        "pair",
+        help="find pairs of rows of two robots' logs (by time, by task space, or unpaired)",
+        description="Pair the rows of a source robot's log with those of a target robot's log, "
+        "recorded separately, and write source_row,target_row,confidence (0-based data rows, "
+        "one line a pair) for lpa fit --pairs.",
+    )
+    pair.add_argument("source", help="source log (CSV with header, or .npy)")
+    pair.add_argument("target", help="target log (CSV with header, or .npy)")
+    pair.add_argument(
+        "--by",
+        choices=["time", "task", "unpaired"],
+        required=True,
+        help="time: the same task at other speeds (DTW); task: positions in a shared frame; "
+        "unpaired: no shared signal (Gromov-Wasserstein, then mapping refinement)",
+    )
+    pair.add_argument("-o", "--output", required=True, help="pairs CSV to write")
+    pair.add_argument("--source-columns", metavar="COLS", help=f"source columns ({cols})")
+    pair.add_argument("--target-columns", metavar="COLS", help=f"target columns ({cols})")
+    pair.add_argument(
+        "--match",
+        metavar="S_COLS:T_COLS",
+        help="source columns compared with target columns (time, task); default: the "
+        "columns whose names appear in both tables",
+    )
+    pair.add_argument("--tol", type=float, help="task: largest distance of a pair (required)")
+    pair.add_argument(
+        "--ratio", type=_unit_float, default=0.8, help="task: ratio test (1 disables it)"
+    )
+    pair.add_argument(
+        "--max-offset",
+        type=_unit_float,
+        default=0.25,
+        help="time: share of each log at either end that may lie outside the other",
+    )
+    pair.add_argument("--soft", action="store_true", help="unpaired: 5 weighted pairs a row")
+    pair.add_argument("--seed", type=_non_negative_int, default=0, help="unpaired: random_state")
+    pair.set_defaults(func=_pair_rows)
+
+
+# Argument types raise ArgumentTypeError: argparse then prints "argument --n-min: expected
+# a positive integer, got 'abc'" instead of naming the function ("invalid _positive_int value").
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
 def _unit_float(text: str) -> float:
-    value = float(text)
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
     if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must be a quantile in [0, 1]; got {value}")
+        raise argparse.ArgumentTypeError(f"expected a quantile in [0, 1], got {text!r}")
+    return value
+
+
+def _integer(text: str, low: int, what: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = low - 1
+    if value < low:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
     return value
 
 
 def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1; got {value}")
-    return value
+    return _integer(text, 1, "a positive integer")
 
 
 def _non_negative_int(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0; got {value}")
-    return value
+    return _integer(text, 0, "a non-negative integer")
 
 
 def main(argv: list[str] | None = None) -> int:

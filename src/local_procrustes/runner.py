@@ -131,10 +131,10 @@ def execute(experiment: str, config, kind: str, seed: int):
 
     The worker entry point for every backend; module-level so that it pickles.
     """
-    from threadpoolctl import threadpool_limits
+    from ._threads import limit_threads
 
     module = _experiments.get(experiment)
-    with threadpool_limits(limits=1):
+    with limit_threads(1):
         if kind == "artefacts":
             return module.artefacts(config, seed)
         return module.run(config, seed)

@@ -208,6 +208,47 @@ def make_learner(name: str = "lwpr", **params):
     return KNeighborsRegressor(**{"n_neighbors": 5, "weights": "distance", **params})
 
 
+DEFAULT_MAPPING = "auto"
+"""The library's default mapping (:func:`make_mapping`):
+:class:`~local_procrustes.mappings.AutoMapping`, the lowest held-out error among PA, LPA
+and GP-corrected maps (measured best on real arms, BENCHMARKS.md "Real arms"); pass
+``mapping="auto"`` to :func:`transfer_and_evaluate`."""
+
+_MAPPINGS = ("auto", "pa", "lpa", "gp")
+
+
+def make_mapping(name: str = DEFAULT_MAPPING, **params):
+    """A mapping estimator by name.
+
+    Parameters
+    ----------
+    name : {'auto', 'pa', 'lpa', 'gp'}, default='auto'
+        ``'auto'``: :class:`~local_procrustes.mappings.AutoMapping` (the
+        default); ``'pa'``: :class:`~local_procrustes.Procrustes`; ``'lpa'``:
+        :class:`~local_procrustes.LocalProcrustes` as the paper defines it;
+        ``'gp'``: :class:`~local_procrustes.mappings.LocalGPMapping`.
+    **params
+        Constructor parameters.
+
+    Returns
+    -------
+    estimator
+        An unfitted mapping estimator.
+    """
+    check_choice(name, "mapping", _MAPPINGS)
+    if name == "pa":
+        from .procrustes import Procrustes
+
+        return Procrustes(**params)
+    if name == "lpa":
+        from .local import LocalProcrustes
+
+        return LocalProcrustes(**params)
+    from .mappings import AutoMapping, LocalGPMapping
+
+    return (AutoMapping if name == "auto" else LocalGPMapping)(**params)
+
+
 def _check_n_joints(n_joints: int, width: int) -> None:
     check_int(n_joints, "n_joints", low=1)
     if n_joints >= width:
@@ -260,10 +301,12 @@ def transfer_and_evaluate(
 
     Parameters
     ----------
-    mapping : estimator or None
+    mapping : estimator, str or None
         Anything with ``fit(X_source, X_target)`` and ``predict(X_source)``
-        (cloned before fitting when it is a scikit-learn estimator). ``None``:
-        no transfer, the model learns from `Z_target_pairs` only.
+        (cloned before fitting when it is a scikit-learn estimator), or a name
+        for :func:`make_mapping`: ``'auto'`` (:data:`DEFAULT_MAPPING`, the
+        recommended default), ``'pa'``, ``'lpa'``, ``'gp'``. ``None``: no
+        transfer, the model learns from `Z_target_pairs` only.
     Z_source : ndarray of shape (n_source, n_joints + n_outputs) or None
         The source robot's large dataset, rows ``[theta, x]``, to transfer.
         Ignored (may be None) without a mapping.
@@ -373,6 +416,8 @@ def transfer_and_evaluate(
                 "Z_source_pairs and Z_target_pairs must be row-paired; got "
                 f"{Zs_pairs.shape[0]} and {Zt_pairs.shape[0]} rows."
             )
+        if isinstance(mapping, str):
+            mapping = make_mapping(mapping)
         est = clone(mapping) if hasattr(mapping, "get_params") else mapping
         start = time.perf_counter()
         est.fit(Zs_pairs, Zt_pairs)
@@ -501,6 +546,7 @@ def ground_truth(
 
 
 __all__ = [
+    "DEFAULT_MAPPING",
     "PAPER_LWPR_PARAMS",
     "SUCCESS_THRESHOLD",
     "MappingScores",
@@ -508,6 +554,7 @@ __all__ = [
     "TransferResult",
     "ground_truth",
     "make_learner",
+    "make_mapping",
     "mapping_scores",
     "model_scores",
     "no_transfer",

@@ -104,3 +104,19 @@ def test_support_quantiles_are_the_training_log_likelihood_quantiles(fitted):
     levels = _mixture.support_quantiles(model.gmm_, model.pca_.transform(Xs))
     np.testing.assert_allclose(levels, np.quantile(model.score_samples(Xs), _mixture.SUPPORT_GRID))
     np.testing.assert_array_equal(levels, model.support_quantiles_)
+
+
+def test_e_step_normalisation_in_one_pass_equals_the_two_step_form():
+    # log_resp = log_p - logsumexp_k(log_p): the fused kernel must give the very
+    # numbers of log_normaliser followed by the broadcast subtraction.
+    from local_procrustes.local import _kernels
+
+    rng = np.random.default_rng(3)
+    log_p = rng.normal(scale=40.0, size=(200, 30))
+    log_p[:5] = -1e4  # rows far from every component
+    want_norm = _kernels.log_normaliser(log_p)
+    want = log_p - want_norm[:, None]
+    got = log_p.copy()
+    got_norm = _kernels.normalise_log_rows(got)
+    np.testing.assert_array_equal(got_norm, want_norm)
+    np.testing.assert_array_equal(got, want)

@@ -1,7 +1,11 @@
 """Algorithm 2 (hierarchical 2-means splits) and the cluster error of eq. 8."""
 
+import warnings
+
 import numpy as np
 import pytest
+from sklearn.cluster import KMeans
+from sklearn.exceptions import ConvergenceWarning
 
 from local_procrustes import Procrustes
 from local_procrustes._linalg import group_moments
@@ -99,3 +103,43 @@ def test_initial_mixture_keeps_the_best_restart():
         scores.append(mean_log_likelihood(Xs, mixture_from_labels(Xs, labels, K, 1e-6)))
     assert mean_log_likelihood(Xs, best) == max(scores)
     assert len(set(np.round(scores, 12))) > 1  # the restarts differ, so the choice matters
+
+
+def _sklearn_two_means(C, seed, rs=None):
+    return KMeans(n_clusters=2, n_init=1, random_state=seed).fit_predict(C)
+
+
+def test_two_means_labels_are_scikit_learns_kmeans():
+    # Algorithm 2's compiled 2-means must cluster exactly as scikit-learn's
+    # KMeans(n_clusters=2, n_init=1): the same k-means++ centres from the same
+    # seed, the same Lloyd steps and convergence test, hence the same labels.
+    rng = np.random.default_rng(0)
+    Xs, _ = arm_pairs(600, seed=4)
+    datasets = [
+        Xs,  # the latent rows Algorithm 2 splits
+        Xs[:25],
+        rng.normal(size=(300, 5)),  # no cluster structure: many Lloyd steps
+        np.repeat(rng.normal(size=(4, 3)), 20, axis=0),  # duplicates, exact ties
+    ]
+    shared = np.random.RandomState(0)
+    for C in datasets:
+        for seed in rng.integers(0, np.iinfo(np.int32).max, size=6):
+            want = _sklearn_two_means(C, int(seed))
+            np.testing.assert_array_equal(_split.two_means(C, int(seed)), want)
+            np.testing.assert_array_equal(_split.two_means(C, int(seed), shared), want)
+
+
+def test_two_means_defers_to_scikit_learn_when_a_cluster_runs_empty():
+    C = np.ones((30, 3))  # one distinct point: Lloyd leaves a cluster empty
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        np.testing.assert_array_equal(_split.two_means(C, 5), _sklearn_two_means(C, 5))
+
+
+def test_split_clusters_unchanged_by_the_compiled_two_means(monkeypatch):
+    Xs, Xt = arm_pairs(500, seed=5)
+    fast = split(Xs, Xt, 1e-3, 8, seed=2)
+    monkeypatch.setattr(_split, "two_means", _sklearn_two_means)
+    slow = split(Xs, Xt, 1e-3, 8, seed=2)
+    assert fast[1] == slow[1] > 5
+    np.testing.assert_array_equal(fast[0], slow[0])

@@ -9,18 +9,9 @@ from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from local_procrustes import load
-from local_procrustes.models import LWPR
+from local_procrustes.models import LWPR, _lwpr_core
 
 # --------------------------------------------------------------------- data
-
-
-def two_link_fk(q: np.ndarray) -> np.ndarray:
-    """End-effector (x, y) of the planar 2-link arm with links 0.6 m and 0.2 m."""
-    t1, t2 = q[:, 0], q[:, 1]
-    return np.c_[
-        0.6 * np.cos(t1) + 0.2 * np.cos(t1 + t2),
-        0.6 * np.sin(t1) + 0.2 * np.sin(t1 + t2),
-    ]
 
 
 def two_link_joints(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -35,16 +26,19 @@ def cross(X: np.ndarray) -> np.ndarray:
     )
 
 
-def rmse_mm(P: np.ndarray, Y: np.ndarray) -> float:
-    return 1e3 * float(np.sqrt(np.mean(np.sum((P - Y) ** 2, axis=1))))
+@pytest.fixture(scope="session")
+def rmse_mm(ee_rmse):
+    """End-effector RMSE in millimetres."""
+    return lambda P, Y: 1e3 * ee_rmse(P, Y)
 
 
 @pytest.fixture(scope="module")
-def arm_data():
+def arm_data(two_link_fk):
+    """10 000 training and 10 000 test points of the paper's target 2-link arm (0.6/0.2 m)."""
     rng = np.random.default_rng(0)
     X = two_link_joints(rng, 10_000)
     Xt = two_link_joints(rng, 10_000)
-    return X, two_link_fk(X), Xt, two_link_fk(Xt)
+    return X, two_link_fk(X, 0.6, 0.2), Xt, two_link_fk(Xt, 0.6, 0.2)
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +51,8 @@ def small_model(arm_data):
 
 
 def test_cross_function_nmse_in_reference_range():
-    # Reference (C library, mean over seeds): nMSE 0.035 ± 0.006 with ~40 RFs.
+    # Reference (C library, mean over seeds; ../shared/reference/lwpr.md, "Accuracy"):
+    # nMSE 0.035 ± 0.006 with ~40 RFs.
     # One seed of ours: well inside 0.035 + 4σ; the RF count within ±50 %.
     rng = np.random.default_rng(1)
     X = rng.uniform(-1, 1, (500, 2))
@@ -91,9 +86,9 @@ def test_linear_function_learned_exactly_by_one_field():
     assert np.max(np.abs(err)) < 1e-3
 
 
-def test_two_link_arm_10000_points_matches_reference(arm_data):
-    # Reference: 6.2 mm with init_D=25, init_alpha=10, w_gen=0.2 (30 RFs);
-    # 10 % above it is 6.8 mm.
+def test_two_link_arm_10000_points_matches_reference(arm_data, rmse_mm):
+    # Reference (../shared/reference/lwpr.md, "Accuracy"): 6.2 mm with init_D=25,
+    # init_alpha=10, w_gen=0.2 (30 RFs); 10 % above it is 6.82 mm, ±20 % of the RF count.
     X, Y, Xt, Yt = arm_data
     model = LWPR(init_D=25.0, init_alpha=10.0, w_gen=0.2, random_state=0).fit(X, Y)
     pred, support = model.predict(Xt, return_support=True)
@@ -103,8 +98,9 @@ def test_two_link_arm_10000_points_matches_reference(arm_data):
 
 
 @pytest.mark.slow
-def test_two_link_arm_narrow_kernels_match_reference(arm_data):
-    # Reference: 1.35 mm with 110 RFs per output (init_D=100).
+def test_two_link_arm_narrow_kernels_match_reference(arm_data, rmse_mm):
+    # Reference (../shared/reference/lwpr.md, "Accuracy"): 1.35 mm with 110 RFs per output
+    # (init_D=100); 10 % above it, and the RF count within about ±15 %.
     X, Y, Xt, Yt = arm_data
     model = LWPR(init_D=100.0, init_alpha=10.0, w_gen=0.2, random_state=0).fit(X, Y)
     assert rmse_mm(model.predict(Xt), Yt) < 1.35 * 1.1
@@ -139,7 +135,7 @@ def test_partial_fit_stream_equals_fit_in_the_same_order(arm_data):
         for key, arr in _state(streamed).items():
             np.testing.assert_array_equal(arr, _state(other)[key])
         np.testing.assert_array_equal(streamed.predict(Xt[:500]), other.predict(Xt[:500]))
-    assert streamed.n_updates_ == 1200
+    assert streamed.n_updates_ == 1200  # every sample streamed once
 
 
 def test_same_seed_same_model_other_seed_other_model(arm_data):
@@ -152,6 +148,36 @@ def test_same_seed_same_model_other_seed_other_model(arm_data):
     # fit resets: a second fit gives the same model again.
     a.fit(X[:1000], Y[:1000])
     np.testing.assert_array_equal(a.predict(Xt[:500]), b.predict(Xt[:500]))
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {},  # diagonal metrics, the library's defaults
+        {"diag_only": False, "meta": True, "init_alpha": 250.0, "w_gen": 0.2},
+        {"w_prune": 0.6, "w_gen": 0.3},  # pruning
+    ],
+)
+def test_width_specialised_kernels_equal_the_generic_ones_bit_for_bit(
+    arm_data, params, monkeypatch
+):
+    # The compiled update and prediction exist once with the width known at
+    # compile time (unrolled loops) and once generic; they do the same
+    # arithmetic in the same order, so every number must agree exactly.
+    X, Y, Xt, _ = arm_data
+    models, preds = [], []
+    for threshold in (10**12, 0):  # generic, then specialised
+        monkeypatch.setattr(_lwpr_core, "MIN_WORK_SPECIALISED", threshold)
+        model = LWPR(n_epochs=3, random_state=3, **params).fit(X[:800], Y[:800])
+        models.append(model)
+        preds.append(model.predict(Xt[:300], return_conf=True, return_support=True))
+    for key, arr in _state(models[0]).items():
+        np.testing.assert_array_equal(arr, _state(models[1])[key])
+    for got, want in zip(preds[1], preds[0], strict=True):
+        np.testing.assert_array_equal(got, want)
+    # The threshold is 0 now: specialised up to MAX_UNROLLED inputs, generic above.
+    assert _lwpr_core.dims_of(2, 1) == (0, 0)
+    assert isinstance(_lwpr_core.dims_of(_lwpr_core.MAX_UNROLLED + 1, 1), np.ndarray)
 
 
 # ------------------------------------------------------------------ support
@@ -223,7 +249,7 @@ def test_invalid_parameters_raise(params, error):
         LWPR(**params).fit(np.zeros((3, 2)), np.zeros(3))
 
 
-def test_matrix_init_d_and_normalisation_are_accepted(arm_data):
+def test_matrix_init_d_and_normalisation_are_accepted(arm_data, rmse_mm):
     X, Y, Xt, Yt = arm_data
     model = LWPR(
         init_D=[[25.0, 5.0], [5.0, 25.0]],
@@ -233,6 +259,9 @@ def test_matrix_init_d_and_normalisation_are_accepted(arm_data):
         n_epochs=2,
         random_state=0,
     ).fit(X[:2000], Y[:2000])
+    # A smoke bound (2 epochs on 2000 points): predicting the mean position gives 306 mm
+    # (the spread of this arm's end effector), the reference defaults 7.2 mm on 10 000
+    # points (../shared/reference/lwpr.md); 30 mm means the model has learnt the arm.
     assert rmse_mm(model.predict(Xt[:1000]), Yt[:1000]) < 30.0
     assert clone(model).get_params()["init_D"] == [[25.0, 5.0], [5.0, 25.0]]
 

@@ -8,6 +8,7 @@ Three references, from the most to the least independent of this code:
    both conventions; skipped with a reason when it is not installed.
 """
 
+import importlib.util
 import json
 from math import pi
 from pathlib import Path
@@ -87,7 +88,14 @@ def rtb():
 
 
 def test_live_toolbox_models(rtb):
-    from make_rtb_reference import rtb_models
+    # The generator script sits beside this file (pytest runs with --import-mode=importlib,
+    # which does not put test folders on sys.path).
+    spec = importlib.util.spec_from_file_location(
+        "make_rtb_reference", Path(__file__).with_name("make_rtb_reference.py")
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rtb_models = module.rtb_models
 
     rng = np.random.default_rng(7)
     for name, robot in rtb_models().items():

@@ -24,8 +24,6 @@ from importlib import import_module
 from types import ModuleType
 from typing import Any
 
-from ._common import Claim, with_overrides
-
 REGISTRY: dict[str, str] = {
     "twolink": "local_procrustes.experiments.twolink",
     "linksweep": "local_procrustes.experiments.linksweep",
@@ -33,6 +31,9 @@ REGISTRY: dict[str, str] = {
     "trajectory": "local_procrustes.experiments.trajectory",
     "baselines": "local_procrustes.experiments.baselines",
     "hetero": "local_procrustes.experiments.hetero",
+    "correspondence": "local_procrustes.experiments.correspondence",
+    "realarms": "local_procrustes.experiments.realarms",
+    "dynamics": "local_procrustes.experiments.dynamics",
 }
 """Experiment name -> module. ``all`` on the command line means every entry, in order."""
 
@@ -77,7 +78,21 @@ def config_for(name: str, scale: str = "quick", overrides: dict[str, Any] | None
     if scale not in module.SCALES:
         raise ValueError(f"unknown scale {scale!r} for {name}; known: {sorted(module.SCALES)}")
     config = module.SCALES[scale]
-    return with_overrides(config, overrides) if overrides else config
+    if not overrides:
+        return config
+    from ._common import with_overrides
+
+    return with_overrides(config, overrides)
+
+
+def __getattr__(name: str):
+    # Claim and with_overrides load on first use: `lpa --help` lists the experiments'
+    # names without importing NumPy and the estimators behind _common.
+    if name in ("Claim", "with_overrides"):
+        from . import _common
+
+        return getattr(_common, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["REGISTRY", "SCALE_NAMES", "Claim", "config_for", "get", "names"]

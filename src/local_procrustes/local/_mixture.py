@@ -29,7 +29,7 @@ import numpy as np
 from scipy import sparse
 from sklearn.mixture import GaussianMixture
 
-from ._kernels import log_normaliser, sparse_exp
+from ._kernels import log_normaliser, normalise_log_rows, sparse_exp
 
 # Working memory of one prediction block (bytes): the block's rows times the
 # per-row scratch of all K components. A million queries with K ~ 350 thus
@@ -211,8 +211,8 @@ class VectorisedGaussianMixture(GaussianMixture):
 
     def _estimate_log_prob_resp(self, X, xp=None):
         log_p = self._estimate_weighted_log_prob(X)
-        log_norm = log_normaliser(log_p)
-        log_p -= log_norm[:, None]
+        # log_p -= log_normaliser(log_p)[:, None], in one pass over the rows.
+        log_norm = normalise_log_rows(log_p)
         return log_norm, log_p
 
     def _m_step(self, X, log_resp, xp=None):

@@ -5,6 +5,8 @@
 * :func:`split_clusters` — Algorithm 2: split with 2-means until every
   cluster's error is at most ``c_min`` or a split would leave fewer than
   ``n_min`` points on a side;
+* :func:`two_means` — the labels of scikit-learn's 2-means (``KMeans``,
+  k-means++ init, one run), compiled;
 * :func:`initial_mixture` — ``initEM`` (Algorithm 1, step 3): ``n_init``
   restarts of Algorithm 2, the one whose mixture has the highest
   log-likelihood wins.
@@ -19,6 +21,7 @@ from scipy import linalg
 from sklearn.cluster import KMeans
 
 from .._linalg import procrustes_from_moments
+from ._kernels import lloyd_two_means
 from ._mixture import Mixture, mean_log_likelihood, mixture_from_labels
 
 CLUSTER_ERRORS = ("rmse", "paper")
@@ -71,6 +74,61 @@ def cluster_errors_from_moments(
     return np.sqrt(mse)
 
 
+def _kmeans_plusplus_two(X: np.ndarray, x_sq: np.ndarray, rs: np.random.RandomState) -> np.ndarray:
+    """The two k-means++ centres scikit-learn's ``KMeans`` picks (``_kmeans_plusplus``).
+
+    The same NumPy operations in the same order, and the same draws from
+    `rs`, without the input checks: two local trials for the second centre
+    (``2 + int(log 2)``), unit sample weights. It follows scikit-learn 1.9
+    (the bound in ``pyproject.toml``); ``tests/local/test_split.py`` checks the
+    labels against ``KMeans`` itself.
+    """
+    n = X.shape[0]
+    weights = np.ones(n)
+    first = X[rs.choice(n, p=weights / weights.sum())]
+    closest = -2 * (first[None, :] @ X.T)
+    closest += np.einsum("ij,ij->i", first[None, :], first[None, :])[:, None]
+    closest += x_sq[None, :]
+    np.maximum(closest, 0, out=closest)
+    potential = closest @ weights
+    trials = rs.uniform(size=2) * potential
+    candidates = np.searchsorted(np.cumsum(weights * closest), trials)
+    np.clip(candidates, None, closest.size - 1, out=candidates)
+    Xc = X[candidates]
+    to_candidates = -2 * (Xc @ X.T)
+    to_candidates += np.einsum("ij,ij->i", Xc, Xc)[:, None]
+    to_candidates += x_sq[None, :]
+    np.maximum(to_candidates, 0, out=to_candidates)
+    np.minimum(closest, to_candidates, out=to_candidates)
+    best = candidates[np.argmin(to_candidates @ weights[:, None])]
+    return np.stack([first, X[best]])
+
+
+def two_means(C: np.ndarray, seed: int, rs: np.random.RandomState | None = None) -> np.ndarray:
+    """Labels of ``KMeans(n_clusters=2, n_init=1, random_state=seed).fit_predict(C)``, compiled.
+
+    scikit-learn's own steps (centre the rows, k-means++ from
+    ``RandomState(seed)``, Lloyd to its convergence test) at a fraction of
+    its fixed cost per call (~1 ms, mostly input validation and creating the
+    RandomState; Algorithm 2 makes ~350 such calls a restart on the 3-DoF
+    set-up). `rs`, if given, is reseeded with `seed` instead of creating a
+    RandomState (the same stream). Should a cluster run empty, scikit-learn
+    itself is called (it relocates a centre).
+    """
+    if rs is None:
+        rs = np.random.RandomState(seed)
+    else:
+        rs.seed(seed)
+    X = C - C.mean(axis=0)
+    x_sq = np.einsum("ij,ij->i", X, X)
+    centers = _kmeans_plusplus_two(X, x_sq, rs)
+    tol = float(np.mean(np.var(C, axis=0))) * 1e-4  # KMeans' tol=1e-4, as _tolerance scales it
+    labels = np.empty(C.shape[0], dtype=np.intp)
+    if lloyd_two_means(X, centers, tol, 300, labels) < 0:
+        return KMeans(n_clusters=2, n_init=1, random_state=seed).fit_predict(C)
+    return labels
+
+
 def split_clusters(
     Zs: np.ndarray,
     Zt: np.ndarray,
@@ -99,6 +157,7 @@ def split_clusters(
     C = Zs if cluster_space is None else cluster_space
     active = [np.arange(Zs.shape[0])]
     final = []
+    rs = np.random.RandomState(0)  # reseeded by every 2-means (creating one costs ~0.3 ms)
     while active:
         next_active = []
         for idx in active:
@@ -108,7 +167,7 @@ def split_clusters(
                 final.append(idx)
                 continue
             seed = int(random_state.randint(np.iinfo(np.int32).max))
-            halves = KMeans(n_clusters=2, n_init=1, random_state=seed).fit_predict(C[idx])
+            halves = two_means(C[idx], seed, rs)
             size_1 = int(np.count_nonzero(halves))
             if min(size_1, idx.size - size_1) < n_min:
                 final.append(idx)

@@ -159,9 +159,12 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
     squared error.
 
     Speed: the per-sample update and the prediction are compiled with numba
-    (``cache=True``); the RF state lives in preallocated arrays that double
+    (``cache=True``), for up to three inputs also in versions specialised on
+    the width, used by calls with at least 10^4 updates or predictions (the
+    same results to the last bit; each costs a few seconds of compilation
+    once per machine); the RF state lives in preallocated arrays that double
     when full. ``bench/bench_lwpr.py`` and ``BENCHMARKS.md`` compare accuracy
-    and throughput with the C library.
+    and throughput with the C library, run in the same process.
 
     Examples
     --------
@@ -338,13 +341,15 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
             self._mats.shape[1],
         )
 
-    def _train(self, Xn: np.ndarray, Yn: np.ndarray, order: np.ndarray) -> None:
+    def _train(self, Xn: np.ndarray, Yn: np.ndarray, order: np.ndarray, n_passes: int = 1) -> None:
         pos = 0
+        # The work of the whole call (all `n_passes` passes) picks the kernel.
+        dims = core.dims_of(Xn.shape[1], n_passes * order.shape[0] * Yn.shape[1])
         while pos < order.shape[0]:
             mf, vf, sf, cap = self._flat()
             pos = core.train(
                 Xn, Yn, order, pos, mf, vf, sf, cap, self._counts,
-                self._init_m, self._init_alpha, self._prm, self._flags,
+                self._init_m, self._init_alpha, self._prm, self._flags, dims,
             )  # fmt: skip
             if pos < order.shape[0]:
                 self._grow()
@@ -382,7 +387,7 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
         n = Xa.shape[0]
         for _ in range(epochs):
             order = rng.permutation(n) if self.shuffle else np.arange(n)
-            self._train(Xn, Yn, order.astype(np.int64))
+            self._train(Xn, Yn, order.astype(np.int64), n_passes=epochs)
         return self
 
     def partial_fit(self, X, Y) -> LWPR:
@@ -444,9 +449,10 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
         conf = np.zeros((m, self.n_outputs_))
         support = np.zeros((m, self.n_outputs_), dtype=np.bool_)
         mf, vf, sf, cap = self._flat()
+        dims = core.dims_of(Xn.shape[1], m * self.n_outputs_)
         core.predict(
             Xn, mf, vf, sf, cap, self._counts, float(self.w_cutoff),
-            bool(self.diag_only), bool(return_conf), yp, conf, support,
+            bool(self.diag_only), bool(return_conf), yp, conf, support, dims,
         )  # fmt: skip
         yp *= self._norm_out
         conf *= self._norm_out

@@ -7,11 +7,14 @@ returning an :class:`IKResult`. The paper's arms are
 :func:`planar_2link` (Sec. IV-A) and :func:`arm_3dof` (Sec. IV-B/C); real arms
 are :func:`puma560`, :func:`ur5`, :func:`ur10` and :func:`panda`, with their
 working postures from :func:`home_posture`.
-:func:`from_urdf` reads a chain from a URDF file (optional extra ``urdf``).
+:func:`from_urdf` reads a chain from a URDF file (optional extra ``urdf``);
+:func:`load_description` reads a named real arm from example-robot-data's URDFs
+(extra ``descriptions``), :func:`available_descriptions` lists them.
 """
 
 from .arms import arm_3dof, home_posture, panda, planar_2link, puma560, ur5, ur10
 from .chain import KinematicChain
+from .descriptions import available_descriptions, load_description
 from .ik import IKResult, solve_ik
 from .urdf import from_urdf
 
@@ -19,8 +22,10 @@ __all__ = [
     "IKResult",
     "KinematicChain",
     "arm_3dof",
+    "available_descriptions",
     "from_urdf",
     "home_posture",
+    "load_description",
     "panda",
     "planar_2link",
     "puma560",

@@ -1,0 +1,232 @@
+"""Pairs by time: align two logs of the same task with dynamic time warping (DTW).
+
+Both robots performed the same task (the same task-space path, or the same
+joint-space motion) but at different speeds, with pauses, from different
+starting points and sampled at different rates. DTW finds the monotone
+alignment of the two signals that minimises the summed distance of aligned
+samples. A warping path cell is the best *monotone* choice, not the nearest
+sample, so each sample of the sparser log is then paired with the sample of
+the denser log nearest to it in the signal among those the path aligns
+nearby (``refine``; one to one). Two logs sampled at different instants
+hold no exact pair: a pair stays up to half a sample of the denser log
+apart, which is what an alignment of logged rows can reach (BENCHMARKS.md,
+"Correspondences": the found pairs fit as well as the pairs of logged rows
+nearest in true task time).
+
+The alignment itself is dtaidistance's C implementation (``dtw_ndim``,
+multivariate "dependent" DTW with psi relaxation for free starts and ends):
+10 000 x 13 000 samples take 2–4 s on one core. It keeps the full
+(n_s + 1) x (n_t + 1) cost matrix (8 bytes a cell: 1 GB at 10 000 x 13 000),
+so above ``max_cells`` cells the alignment switches to dtaidistance's
+Hirschberg-style low-memory path (O(n_s + n_t) memory, about twice the time),
+which cannot skip free starts and ends (psi): logs that large must cover the
+same stretch of the task, or be trimmed first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import as_2d_float, check_int, check_real
+from ._result import Correspondences
+
+__all__ = ["pair_by_time"]
+
+# 2.5e8 cells of 8 bytes: 2 GB for the full DTW matrix, the most we let one call hold.
+_MAX_CELLS = 250_000_000
+
+
+def _standardise_jointly(S: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both signals in one scale per column (they share a frame, so one scale for both).
+
+    A column that barely moves (the height of a horizontal path: only IK residue or
+    noise) is not blown up to unit spread: scales are floored at a tenth of the largest.
+    """
+    both = np.vstack([S, T])
+    mean = both.mean(axis=0)
+    scale = both.std(axis=0)
+    top = float(scale.max())
+    scale = np.maximum(scale, 0.1 * top) if top > 0 else np.ones_like(scale)
+    return (S - mean) / scale, (T - mean) / scale
+
+
+def _mutual_best(i: np.ndarray, j: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Path cells that are the closest cell of their source row and of their target row."""
+    order = np.lexsort((d, i))  # by source row, then distance
+    best_of_i = np.zeros(i.size, dtype=bool)
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = i[order][1:] != i[order][:-1]
+    best_of_i[order[first]] = True
+    order = np.lexsort((d, j))
+    best_of_j = np.zeros(j.size, dtype=bool)
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = j[order][1:] != j[order][:-1]
+    best_of_j[order[first]] = True
+    return np.flatnonzero(best_of_i & best_of_j)
+
+
+def _nearest_on_path(
+    S: np.ndarray, T: np.ndarray, i: np.ndarray, j: np.ndarray, reach: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each sample of the sparser log with the nearest sample of the other near the path.
+
+    The candidates of sample ``a`` of the sparser log (rows of `S`) are the samples of
+    the other log that the warping path aligns with any of ``a - reach .. a + reach``,
+    widened by `reach` samples on each side; the pair is the candidate nearest in the
+    signal. A sample the path aligns to a pause of the other log or that shares one
+    partner with a neighbour keeps only the closest claim (one to one).
+    """
+    n_s, n_t = S.shape[0], T.shape[0]
+    lo = np.full(n_s, n_t, dtype=np.intp)
+    hi = np.full(n_s, -1, dtype=np.intp)
+    np.minimum.at(lo, i, j)
+    np.maximum.at(hi, i, j)
+    on_path = np.flatnonzero(hi >= 0)
+    # Spread each row's span over its `reach` neighbours along the sparser log.
+    lo_w, hi_w = lo.copy(), hi.copy()
+    for shift in range(1, reach + 1):
+        lo_w[shift:] = np.minimum(lo_w[shift:], lo[:-shift])
+        lo_w[:-shift] = np.minimum(lo_w[:-shift], lo[shift:])
+        hi_w[shift:] = np.maximum(hi_w[shift:], hi[:-shift])
+        hi_w[:-shift] = np.maximum(hi_w[:-shift], hi[shift:])
+    start = np.maximum(lo_w[on_path] - reach, 0)
+    stop = np.minimum(hi_w[on_path] + reach, n_t - 1)
+    # Ragged candidate ranges, flattened (a pause of the other log makes one range long).
+    counts = stop - start + 1
+    owner = np.repeat(np.arange(on_path.size), counts)
+    offsets = np.arange(owner.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    cand = start[owner] + offsets
+    dist = np.linalg.norm(S[on_path[owner]] - T[cand], axis=1)
+    order = np.lexsort((dist, owner))  # by row, then distance: the first of each row
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = owner[order][1:] != owner[order][:-1]
+    best = order[first]
+    a, b, d = on_path[owner[best]], cand[best], dist[best]
+    order = np.lexsort((d, b))  # by partner, then distance: the first of each partner wins
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = b[order][1:] != b[order][:-1]
+    keep = np.sort(order[first])
+    return a[keep], b[keep], d[keep]
+
+
+def pair_by_time(
+    source_signal,
+    target_signal,
+    *,
+    max_offset: float = 0.25,
+    one_to_one: bool = True,
+    refine: bool = True,
+    reach: int = 2,
+    window: int | None = None,
+    max_cells: int = _MAX_CELLS,
+) -> Correspondences:
+    """Pair the samples of two logs of one task by dynamic time warping.
+
+    Parameters
+    ----------
+    source_signal : array-like of shape (n_source, n_signals)
+        The shared signal of the source log in time order, e.g. end-effector
+        positions (a task-space path) or joint angles (a joint-space motion).
+    target_signal : array-like of shape (n_target, n_signals)
+        The same signal of the target log, in the same frame and units.
+        Columns are scaled by their common standard deviation before alignment
+        (floored at a tenth of the largest, so that a column that barely moves
+        does not turn its noise into signal).
+    max_offset : float, default=0.25
+        Share of each log, at its start and at its end, that may lie outside
+        the other log (different starting points or phases of the task; psi
+        relaxation): the alignment may begin anywhere in the first
+        ``max_offset * n`` samples of either log, and end anywhere in the last.
+        0 forces both logs to be aligned end to end.
+    one_to_one : bool, default=True
+        Keep only the aligned samples that are each other's closest along the
+        warping path. DTW aligns every sample of the denser log to some sample
+        of the sparser one, and a pause aligns many samples to one; the
+        mutual-best pairs are the ones within half a sample spacing of each
+        other. False returns every cell of the warping path.
+    window : int, optional
+        Sakoe–Chiba band: aligned samples differ by at most this many indices
+        (after dtaidistance's length correction). None: no band.
+    max_cells : int, default=250 000 000
+        Above ``n_source * n_target`` cells, use the low-memory alignment
+        (see the module docstring; requires ``max_offset == 0``).
+
+    Returns
+    -------
+    Correspondences
+        ``method='time'``. ``confidence = exp(-d² / (2 σ²))`` with ``d`` the
+        scaled distance of the aligned samples and ``σ`` a robust scale of
+        those distances (1.4826 x their median): 1 for a sample that agrees as
+        well as is typical, near 0 for one far worse. ``info``: ``dtw_distance``
+        and ``path_length``.
+
+    Notes
+    -----
+    DTW cannot tell repeated passes apart: a periodic task (a circle run
+    several times) aligns equally well shifted by whole periods, and a log
+    that covers a stretch the other does not has no partner there (rows
+    outside the aligned span stay unpaired; see ``fraction_source`` /
+    ``fraction_target``).
+    """
+    from dtaidistance import dtw, dtw_ndim
+
+    S = as_2d_float(source_signal, "source_signal", min_rows=2)
+    T = as_2d_float(target_signal, "target_signal", min_rows=2)
+    if S.shape[1] != T.shape[1]:
+        raise ValueError(
+            f"the signals must have the same columns to be compared; got {S.shape[1]} source "
+            f"and {T.shape[1]} target columns"
+        )
+    check_real(max_offset, "max_offset", low=0.0, high=0.95)
+    check_int(window, "window", low=1, allow_none=True)
+    check_int(reach, "reach", low=0)
+    if not isinstance(refine, bool | np.bool_):
+        raise TypeError(f"refine must be True or False; got {refine!r}")
+    check_int(max_cells, "max_cells", low=1)
+    Ss, Ts = _standardise_jointly(S, T)
+    n_s, n_t = S.shape[0], T.shape[0]
+    kwargs: dict = {"use_c": True}
+    if window is not None:
+        kwargs["window"] = int(window)
+    big = n_s * n_t > max_cells
+    if big:
+        if max_offset > 0:
+            raise ValueError(
+                f"{n_s} x {n_t} samples exceed max_cells={max_cells}: the low-memory alignment "
+                "cannot skip free starts and ends; pass max_offset=0 (logs covering the same "
+                "stretch of the task) or trim or subsample the logs"
+            )
+        kwargs["use_lowmem"] = True
+    elif max_offset > 0:
+        ps, pt = int(max_offset * n_s), int(max_offset * n_t)
+        kwargs["psi"] = (ps, ps, pt, pt)
+    if big:
+        kwargs.pop("use_c")
+        path = dtw.warping_path_fast(np.ascontiguousarray(Ss), np.ascontiguousarray(Ts), **kwargs)
+    else:
+        path = dtw_ndim.warping_path(Ss, Ts, **kwargs)
+    path = np.asarray(path, dtype=np.intp).reshape(-1, 2)
+    i, j = path[:, 0], path[:, 1]
+    d = np.linalg.norm(Ss[i] - Ts[j], axis=1)
+    dtw_distance = float(np.sqrt(np.sum(d**2)))
+    if one_to_one and refine:
+        if n_s <= n_t:
+            i, j, d = _nearest_on_path(Ss, Ts, i, j, reach)
+        else:
+            j, i, d = _nearest_on_path(Ts, Ss, j, i, reach)
+            order = np.argsort(i, kind="stable")
+            i, j, d = i[order], j[order], d[order]
+    elif one_to_one:
+        keep = _mutual_best(i, j, d)
+        i, j, d = i[keep], j[keep], d[keep]
+    sigma = 1.4826 * float(np.median(d))
+    confidence = np.exp(-0.5 * (d / sigma) ** 2) if sigma > 0 else np.ones_like(d)
+    return Correspondences(
+        i,
+        j,
+        confidence,
+        n_s,
+        n_t,
+        "time",
+        {"dtw_distance": dtw_distance, "path_length": int(path.shape[0]), "low_memory": big},
+    )

@@ -1,0 +1,517 @@
+"""Unpaired: pair two clouds of rows from their shapes, then refine with a mapping.
+
+No shared signal at all: the source log and the target log are two clouds
+of rows in different spaces. The pairing has two steps.
+
+1. **Shape.** Gromov–Wasserstein optimal transport (POT, ``ot.gromov``)
+   couples the two clouds so that distances within one cloud match distances
+   within the other. GW costs O(n² m + n m²) a step and O(n² + m²) memory, so
+   it runs on ``n_anchors`` k-means centres of each cloud (weighted by their
+   cluster sizes), never on the rows: with 300 anchors a run takes well under
+   a second whatever the size of the logs. GW is not convex, and on the
+   paper's arms its lowest-cost coupling is often a wrong one; it starts
+   from the independent coupling and from exact OT couplings of the clouds'
+   principal coordinates under every order and sign of the first three axes
+   (48 guesses: axes of similar variance come in either order, and an axis
+   has no sign).
+2. **Mapping.** Each start's anchor coupling gives pairs (a source anchor and
+   the barycentre of its coupled target anchors); a mapping is fitted on them,
+   every source row is mapped, matched again to the nearest target row in the
+   mapped space, and the mapping is refitted on the new matches, until the
+   matches stop changing (an ICP-style alternation; each nearest-neighbour
+   step is O(n log n) with a k-d tree). The stages run in turn (default PA,
+   then LPA), each from the previous stage's matches. The distinct GW
+   couplings are screened by five rounds of the first stage on at most 1500
+   rows a side, the three best are refined on all rows, and the one whose
+   first stage leaves the smallest symmetric residual (mean squared distance of every
+   mapped source row to its nearest target row and of every target row to its
+   nearest mapped source row) is kept.
+
+What it cannot resolve. Whatever cannot be told from the shapes of the two
+clouds: a workspace with a symmetry (a mirror plane, a rotation, a joint
+range symmetric about its middle) has several alignments that fit the clouds
+equally well, and the one kept may be the mirror image of the truth; the
+residual that picks a start is the same for all of them, so the choice
+between them is arbitrary. Clouds that sample different parts of the two
+workspaces (one robot explored a corner the other never visited) bias the
+alignment towards matching the densities rather than the robots. The
+alternation is a local search (like ICP): a wrong match on a row of high
+leverage (far out in a heavy-tailed cloud) can bend the map just enough to
+keep itself wrong; fits leave out matches more than 3x the median distance
+away, which removes gross mismatches but not these. A flexible mapping can
+overlay two clouds in many ways that are not the robots' correspondence, so
+the residual the alternation lowers does not identify the true map: on the
+paper's 2-link arms (1000 rows a cloud) an LPA fitted on true pairs leaves a
+residual of 0.015 (standardised units), a map the alternation found with an
+error of 12 cm only 0.010, so the refinement cannot be trusted to approach
+the true map once the mapping is flexible. For the same reason a
+GP-corrected last stage (:class:`~local_procrustes.mappings.LocalGPMapping`
+on a PA base) or :class:`~local_procrustes.mappings.AutoMapping` does not
+help: measured on the 2-link and 3-DoF arms at 1000 rows a cloud, it lowers
+the residual by 10–60 % and leaves the mapping error within ±10 % of the
+PA/LPA refinement, whether fitted on every match, on the mutual nearest
+neighbours only (``fit_matches='mutual'``) or on annealed soft matches,
+at 3–8x the time; so it is not a default stage (pass it in `mappings`).
+And with
+independent samples no matching pairs a row with its true partner, only with
+a nearby row: the best hard matching (each source row with the target row
+nearest its true image) is as far as it can go.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.distance import cdist
+from sklearn.base import clone
+from sklearn.cluster import KMeans
+from sklearn.utils import check_random_state
+
+from .._validation import as_2d_float, check_choice, check_int
+from ._result import Correspondences
+
+__all__ = ["pair_unpaired"]
+
+# linear_sum_assignment on a dense cost matrix: O(n^3) time, n * m floats. Above this many
+# cells (5000 x 5000 rows: 200 MB, tens of seconds) the one-to-one matching is refused.
+_MAX_ASSIGNMENT_CELLS = 25_000_000
+# Screening of the GW starts: rows a side, rounds of the first stage, starts kept for the
+# full refinement. 5 rounds of PA separate the right basin from the wrong ones by a factor
+# of 2 or more in residual on the paper's arms (bench/bench_correspondence.py).
+_SCREEN_ROWS = 1500
+_SCREEN_ITER = 5
+_KEEP = 3
+_GW_STARTS = 4
+
+
+class _Cloud:
+    """A log's rows, their per-column standardisation and a k-d tree of the standardised rows."""
+
+    def __init__(self, X: np.ndarray) -> None:
+        self.X = X
+        self.mean = X.mean(axis=0)
+        # Floored at a tenth of the largest spread: a column that barely moves (a fixed
+        # joint, a flat workspace) must not turn its rounding or noise into shape.
+        scale = X.std(axis=0)
+        top = float(scale.max())
+        self.scale = np.maximum(scale, 0.1 * top) if top > 0 else np.ones_like(scale)
+        self.Z = (X - self.mean) / scale
+        self.tree = cKDTree(self.Z)
+
+    def standardise(self, X: np.ndarray) -> np.ndarray:
+        return (X - self.mean) / self.scale
+
+
+def _anchors(cloud: _Cloud, k: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """k-means centres of the standardised rows and their masses (all rows if there are few)."""
+    n = cloud.Z.shape[0]
+    if n <= k:
+        return cloud.Z.copy(), np.full(n, 1.0 / n)
+    km = KMeans(n_clusters=k, n_init=1, max_iter=50, random_state=seed).fit(cloud.Z)
+    mass = np.bincount(km.labels_, minlength=k).astype(np.float64)
+    keep = mass > 0
+    return km.cluster_centers_[keep], mass[keep] / mass[keep].sum()
+
+
+def _principal_coordinates(Z: np.ndarray, w: np.ndarray, r: int) -> np.ndarray:
+    """Weighted principal coordinates of the anchors, each axis scaled to unit variance."""
+    centred = Z - w @ Z
+    cov = (centred * w[:, None]).T @ centred
+    vals, vecs = np.linalg.eigh(cov)
+    order = np.argsort(vals)[::-1][:r]
+    coords = centred @ vecs[:, order]
+    return coords / np.sqrt(np.maximum(vals[order], 1e-300))
+
+
+def _starting_couplings(As, ps, At, pt, n_axes: int) -> list[np.ndarray | None]:
+    """The independent coupling (None), then exact OT couplings of the clouds' principal
+    coordinates under every order and sign of the first `n_axes` axes.
+
+    Principal axes of similar variance come out in either order, and an axis has no sign:
+    each of the ``n_axes! 2**n_axes`` choices is a different guess at the alignment.
+    """
+    import ot
+
+    starts: list[np.ndarray | None] = [None]
+    r = min(n_axes, As.shape[1], At.shape[1], As.shape[0] - 1, At.shape[0] - 1)
+    if r < 1:
+        return starts
+    Ps, Pt = _principal_coordinates(As, ps, r), _principal_coordinates(At, pt, r)
+    for order in itertools.permutations(range(r)):
+        for code in range(2**r):
+            signs = np.array([-1.0 if (code >> b) & 1 else 1.0 for b in range(r)])
+            M = cdist(Ps[:, list(order)] * signs, Pt, "sqeuclidean")
+            starts.append(ot.emd(ps, pt, M))
+    return starts
+
+
+def _subsample(cloud: _Cloud, rng) -> _Cloud:
+    n = cloud.X.shape[0]
+    if n <= _SCREEN_ROWS:
+        return cloud
+    return _Cloud(cloud.X[np.sort(rng.choice(n, size=_SCREEN_ROWS, replace=False))])
+
+
+def _gromov(As, ps, At, pt, G0, max_iter: int) -> tuple[np.ndarray, float]:
+    import ot
+
+    C1, C2 = cdist(As, As), cdist(At, At)
+    C1 /= C1.mean()
+    C2 /= C2.mean()
+    G, log = ot.gromov.gromov_wasserstein(
+        C1, C2, ps, pt, "square_loss", G0=G0, log=True, max_iter=max_iter
+    )
+    return np.asarray(G), float(log["gw_dist"])
+
+
+class _Matcher:
+    """Matches mapped source rows to target rows: nearest neighbours or one-to-one assignment."""
+
+    def __init__(self, target: _Cloud, matching: str, n_source: int) -> None:
+        self.target = target
+        self.matching = matching
+        if matching == "assignment" and n_source * target.Z.shape[0] > _MAX_ASSIGNMENT_CELLS:
+            raise ValueError(
+                f"matching='assignment' solves a dense {n_source} x {target.Z.shape[0]} "
+                f"assignment (O(n^3)); above {_MAX_ASSIGNMENT_CELLS} cells use "
+                "matching='nearest'"
+            )
+
+    def forward(self, Y_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Target row of every mapped source row and the squared distances."""
+        if self.matching == "assignment":
+            from scipy.optimize import linear_sum_assignment
+
+            cost = cdist(Y_std, self.target.Z, "sqeuclidean")
+            rows, cols = linear_sum_assignment(cost)
+            j = np.full(Y_std.shape[0], -1, dtype=np.intp)
+            j[rows] = cols
+            d2 = np.full(Y_std.shape[0], np.inf)
+            d2[rows] = cost[rows, cols]
+            return j, d2
+        d, j = self.target.tree.query(Y_std)
+        return j.astype(np.intp), d**2
+
+    def reverse(self, Y_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest mapped source row of every target row and the squared distances."""
+        d, i = cKDTree(Y_std).query(self.target.Z)
+        return i.astype(np.intp), d**2
+
+
+def _as_stages(mappings, rng, n_fit: int) -> list:
+    if mappings is None:
+        from .. import LocalProcrustes, Procrustes
+
+        # A coarse LPA (clusters of a tenth of the fitted rows or more): finer ones fit the
+        # matching noise and drift (measured on the paper's arms, bench_correspondence.py).
+        mappings = [Procrustes(), LocalProcrustes(n_min=max(10, n_fit // 10))]
+    elif hasattr(mappings, "fit"):
+        mappings = [mappings]
+    elif not isinstance(mappings, Sequence) or len(mappings) == 0:
+        raise TypeError(
+            "mappings must be an estimator with fit(X_source, X_target) and predict, or a "
+            f"non-empty sequence of them; got {type(mappings).__name__}"
+        )
+    stages = []
+    for est in mappings:
+        if not (hasattr(est, "fit") and hasattr(est, "predict")):
+            raise TypeError(
+                f"every mapping needs fit(X_source, X_target) and predict; got {type(est).__name__}"
+            )
+        est = clone(est)
+        params = est.get_params() if hasattr(est, "get_params") else {}
+        if params.get("random_state", 0) is None:
+            est.set_params(random_state=int(rng.integers(2**31 - 1)))
+        stages.append(est)
+    return stages
+
+
+def _predict(est, X: np.ndarray, width: int) -> np.ndarray:
+    return np.asarray(est.predict(X), dtype=np.float64).reshape(X.shape[0], width)
+
+
+def _refine(
+    est,
+    source: _Cloud,
+    target: _Cloud,
+    matcher: _Matcher,
+    fit_rows: np.ndarray,
+    first_pairs: tuple[np.ndarray, np.ndarray] | None,
+    matches: tuple[np.ndarray, np.ndarray] | None,
+    max_iter: int,
+    mutual: bool = False,
+):
+    """Alternate a fit of `est` with re-matching until the matches stop changing.
+
+    Fits on `first_pairs` (rows, not indices) first if given, else on `matches` (the
+    forward and reverse matches of a previous stage and their squared distances).
+    Each fit uses the forward matches of the `fit_rows` source rows plus the reverse
+    matches (each target row with its nearest mapped source row), which keeps the map
+    from shrinking the source cloud onto a dense part of the target; with `mutual`,
+    only the forward matches that are mutual nearest neighbours (all matches if fewer
+    than two are).
+    """
+    Xs, Xt = source.X, target.X
+    width = Xt.shape[1]
+    j, rev_i, d2, r2 = (None, None, None, None) if matches is None else matches
+    n_iter, converged = 0, False
+    for it in range(max_iter):
+        if it == 0 and first_pairs is not None:
+            est.fit(*first_pairs)
+        else:
+            # Trimmed fit: matches more than 3x the median distance away are left out, so
+            # that a few wrong matches cannot hold the map where it keeps them wrong.
+            keep_f = _inliers(d2[fit_rows])
+            if mutual:
+                # Mutual nearest neighbours only: a source row whose match matches it
+                # back (the highest-confidence matches; a flexible map fitted on every
+                # match bends to keep the wrong ones).
+                jf = j[fit_rows]
+                rows = fit_rows[keep_f & (jf >= 0) & (rev_i[np.maximum(jf, 0)] == fit_rows)]
+            if mutual and rows.size >= 2:
+                S, T = Xs[rows], Xt[j[rows]]
+            else:
+                keep_r = _inliers(r2)
+                S = np.vstack([Xs[fit_rows[keep_f]], Xs[rev_i[keep_r]]])
+                T = np.vstack([Xt[j[fit_rows[keep_f]]], Xt[keep_r]])
+            est.fit(S, T)
+        Y = target.standardise(_predict(est, Xs, width))
+        j_new, d2 = matcher.forward(Y)
+        rev_i, r2 = matcher.reverse(Y)
+        n_iter = it + 1
+        if j is not None and np.array_equal(j_new, j):
+            converged = True
+            j = j_new
+            break
+        j = j_new
+    residual = float(np.mean(d2[np.isfinite(d2)]) + np.mean(r2))
+    return est, (j, rev_i, d2, r2), residual, n_iter, converged
+
+
+def _inliers(d2: np.ndarray) -> np.ndarray:
+    """Matches within 3x the median distance (9x in squared distance)."""
+    finite = np.isfinite(d2)
+    return finite & (d2 <= 9.0 * np.median(d2[finite]))
+
+
+def pair_unpaired(
+    X_source,
+    X_target,
+    *,
+    mappings=None,
+    n_anchors: int = 300,
+    n_axes: int = 3,
+    matching: str = "nearest",
+    soft: bool = False,
+    n_neighbors: int = 5,
+    max_iter: int = 20,
+    max_fit_rows: int | None = 2000,
+    gw_max_iter: int = 200,
+    fit_matches: str = "all",
+    random_state=None,
+) -> Correspondences:
+    """Pair the rows of two unpaired clouds: Gromov–Wasserstein, then mapping refinement.
+
+    See the module docstring for the method and for what it cannot resolve.
+
+    Parameters
+    ----------
+    X_source : array-like of shape (n_source, d_source)
+    X_target : array-like of shape (n_target, d_target)
+        The two logs; widths may differ. Each is standardised per column
+        (its own mean and standard deviation) for every distance.
+    mappings : estimator or sequence of estimators, optional
+        The refinement mapping(s), each with ``fit(X_source, X_target)`` and
+        ``predict(X_source)``, run as successive stages (each is cloned; an
+        unset ``random_state`` is drawn from `random_state`). Default:
+        ``[Procrustes(), LocalProcrustes(n_min=max(10, n_fit // 10))]`` with
+        ``n_fit`` the rows of a fit (see `max_fit_rows`). Pass an LPA configured for your
+        data (``latent_dim``, ``n_min``, ``c_min``) for a better second stage.
+    n_anchors : int, default=300
+        k-means centres of each cloud on which GW runs (bounds its cost).
+    n_axes : int, default=3
+        GW also starts from the principal-axis alignments under every order
+        and sign of the first `n_axes` axes (``n_axes! 2**n_axes`` extra
+        starts, 48 at 3); 0: only the independent coupling.
+    matching : {'nearest', 'assignment'}, default='nearest'
+        Re-matching in the mapped space: each source row to its nearest
+        target row (many source rows may share one), or an optimal
+        one-to-one assignment (SciPy's ``linear_sum_assignment``; at most
+        25 million cells).
+    soft : bool, default=False
+        False: one pair a source row. True: each source row pairs with its
+        `n_neighbors` nearest target rows (in the final mapped space), the
+        confidences (posterior weights) of its pairs summing to 1.
+    n_neighbors : int, default=5
+        Neighbours over which the confidence is computed.
+    max_iter : int, default=20
+        Fit/re-match rounds per stage.
+    max_fit_rows : int or None, default=2000
+        Source rows (a fixed random subset) whose matches each fit uses, plus
+        the reverse matches of every target row; matching always uses all
+        rows. Bounds the cost of a fit (an LPA fit on 10 000 pairs takes
+        seconds). None: all rows.
+    gw_max_iter : int, default=200
+        Iterations of each GW solve.
+    fit_matches : {'all', 'mutual'}, default='all'
+        What the stages after the first fit on. 'all': the trimmed forward
+        matches plus the reverse matches. 'mutual': only the forward matches
+        that are mutual nearest neighbours (a source row whose target row's
+        nearest mapped source row is itself: the surest matches), so that a
+        flexible last stage (e.g. a GP) is not fitted on the matches most
+        likely wrong. Measured no better on the paper's arms
+        (BENCHMARKS.md, "Correspondences").
+    random_state : int, RandomState, Generator or None
+
+    Returns
+    -------
+    Correspondences
+        ``method='unpaired'``. ``confidence``: the posterior weight of the
+        pair among the source row's `n_neighbors` nearest target rows in the
+        final mapped space, ``exp(-d²/2σ²)`` normalised, with σ² the median
+        squared matching distance: near 1 when one target row is much closer
+        than the rest, ``1 / n_neighbors`` when they are all alike. ``info``:
+        per stage ``iterations``, ``converged`` and ``residual``;
+        ``gw_distances`` of every start, the chosen ``start``; ``seconds``.
+    """
+    t0 = time.perf_counter()
+    Xs = as_2d_float(X_source, "X_source", min_rows=2)
+    Xt = as_2d_float(X_target, "X_target", min_rows=2)
+    check_int(n_anchors, "n_anchors", low=2)
+    check_int(n_axes, "n_axes", low=0)
+    check_choice(matching, "matching", ("nearest", "assignment"))
+    check_int(n_neighbors, "n_neighbors", low=1)
+    check_int(max_iter, "max_iter", low=1)
+    check_int(max_fit_rows, "max_fit_rows", low=2, allow_none=True)
+    check_int(gw_max_iter, "gw_max_iter", low=1)
+    check_choice(fit_matches, "fit_matches", ("all", "mutual"))
+    if not isinstance(soft, bool | np.bool_):
+        raise TypeError(f"soft must be True or False; got {soft!r}")
+    rng = np.random.default_rng(check_random_state(random_state).randint(2**31 - 1))
+    source, target = _Cloud(Xs), _Cloud(Xt)
+    matcher = _Matcher(target, matching, Xs.shape[0])
+    n_s = Xs.shape[0]
+    if max_fit_rows is None or max_fit_rows >= n_s:
+        fit_rows = np.arange(n_s)
+    else:
+        fit_rows = np.sort(rng.choice(n_s, size=max_fit_rows, replace=False))
+    stages = _as_stages(mappings, rng, fit_rows.size)
+
+    seed = int(rng.integers(2**31 - 1))
+    As, ps = _anchors(source, n_anchors, seed)
+    At, pt = _anchors(target, n_anchors, seed + 1)
+    As_raw = As * source.scale + source.mean
+    At_raw = At * target.scale + target.mean
+    t_anchor = time.perf_counter()
+
+    # Starting guesses -> anchor pairs -> screened by a few rounds of the first stage on a
+    # subsample of rows; GW runs from the best guesses only (a GW solve on 300 anchors costs
+    # ~0.4 s, 49 of them would dominate); GW results and guesses are screened together and
+    # the `_KEEP` best are refined on all rows.
+    small_s, small_t = _subsample(source, rng), _subsample(target, rng)
+    small_matcher = _Matcher(small_t, "nearest", small_s.X.shape[0])
+    small_rows = np.arange(small_s.X.shape[0])
+
+    def anchor_pairs(G):
+        mass = G.sum(axis=1)
+        ok = mass > 0
+        return As_raw[ok], (G[ok] @ At_raw) / mass[ok, None]
+
+    def screen(pairs) -> float:
+        *_, residual, _, _ = _refine(
+            clone(stages[0]),
+            small_s,
+            small_t,
+            small_matcher,
+            small_rows,
+            pairs,
+            None,
+            _SCREEN_ITER,
+        )
+        return residual
+
+    guesses = _starting_couplings(As, ps, At, pt, n_axes)
+    independent, guesses = guesses[0], guesses[1:]
+    ranked = sorted(range(len(guesses)), key=lambda k: screen(anchor_pairs(guesses[k])))
+    gw_from = [independent] + [guesses[k] for k in ranked[:_GW_STARTS]]
+    starts = [anchor_pairs(guesses[k]) for k in ranked[:_GW_STARTS]]
+    gw_distances = []
+    for G0 in gw_from:
+        G, gw = _gromov(As, ps, At, pt, G0, gw_max_iter)
+        gw_distances.append(gw)
+        starts.append(anchor_pairs(G))
+    screened = sorted((screen(pairs), k) for k, pairs in enumerate(starts))
+    best = None
+    for _, k in sorted(screened)[:_KEEP]:
+        est, matches, residual, n_iter, conv = _refine(
+            clone(stages[0]), source, target, matcher, fit_rows, starts[k], None, max_iter
+        )
+        if best is None or residual < best[2]:
+            best = (est, matches, residual, n_iter, conv, k)
+    est, matches, residual, n_iter, conv, start = best
+    t_first = time.perf_counter()
+    stage_info = [
+        {
+            "mapping": type(est).__name__,
+            "iterations": n_iter,
+            "converged": conv,
+            "residual": residual,
+        }
+    ]
+    for stage in stages[1:]:
+        est, matches, residual, n_iter, conv = _refine(
+            stage,
+            source,
+            target,
+            matcher,
+            fit_rows,
+            None,
+            matches,
+            max_iter,
+            mutual=fit_matches == "mutual",
+        )
+        stage_info.append(
+            {
+                "mapping": type(est).__name__,
+                "iterations": n_iter,
+                "converged": conv,
+                "residual": residual,
+            }
+        )
+
+    Y = target.standardise(_predict(est, Xs, Xt.shape[1]))
+    k = min(n_neighbors, Xt.shape[0])
+    d, nn = target.tree.query(Y, k=k)
+    d, nn = d.reshape(n_s, k), nn.reshape(n_s, k)
+    sigma2 = max(float(np.median(d[:, 0] ** 2)), 1e-300)
+    logits = -0.5 * d**2 / sigma2
+    weights = np.exp(logits - logits.max(axis=1, keepdims=True))
+    weights /= weights.sum(axis=1, keepdims=True)
+    if soft:
+        src = np.repeat(np.arange(n_s), k)
+        tgt, conf = nn.ravel(), weights.ravel()
+    elif matching == "assignment":
+        j = matches[0]
+        src = np.flatnonzero(j >= 0)
+        tgt = j[src]
+        hit = nn[src] == tgt[:, None]
+        conf = np.where(hit.any(axis=1), (weights[src] * hit).sum(axis=1), 0.0)
+    else:
+        src, tgt, conf = np.arange(n_s), nn[:, 0], weights[:, 0]
+    info = {
+        "stages": stage_info,
+        "gw_distances": gw_distances,
+        "n_guesses": len(guesses) + 1,
+        "start": int(start),
+        "n_anchors": (int(As.shape[0]), int(At.shape[0])),
+        "seconds": {
+            "anchors": t_anchor - t0,
+            "gw_and_first_stage": t_first - t_anchor,
+            "total": time.perf_counter() - t0,
+        },
+    }
+    return Correspondences(src, tgt, conf, n_s, Xt.shape[0], "unpaired", info)

@@ -1,0 +1,301 @@
+"""Learners of a target arm's inverse dynamics ``tau = f(q, qd, qdd)``.
+
+* :class:`SubsetGP` — one ARD-RBF Gaussian process per joint, the
+  hyperparameters fitted by marginal likelihood on at most `n_optimise`
+  rows and the posterior built on at most `n_active` rows (the subset-of-data
+  approximation, Rasmussen & Williams, GPML, Sec. 8.3.1). Rows can carry
+  weights: heavier rows enter the subsets first and a row of weight ``w``
+  has noise variance ``sigma_n^2 / w`` (so transferred rows can count less
+  than the target's own).
+* :class:`RigidBodyModel` — the nominal model of an arm (its description's
+  rigid-body dynamics) as a callable on rows ``[q, qd, qdd]``.
+* :class:`SemiparametricID` — the semiparametric standard: the nominal model
+  plus a learned residual (Nguyen-Tuong & Peters, ICRA 2010), optionally with
+  the source robot's learned model as an extra input feature.
+
+All take inputs ``X = [q, qd, qdd]`` of shape (n, 3 * n_joints) and torques
+``y`` of shape (n, n_joints).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+from scipy.optimize import minimize
+from sklearn.base import BaseEstimator, RegressorMixin, clone
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+from sklearn.utils.validation import check_is_fitted
+
+from .._validation import (
+    as_2d_float,
+    check_int,
+    check_n_features,
+    check_paired,
+    check_real,
+    check_width,
+)
+
+__all__ = ["RigidBodyModel", "SemiparametricID", "SubsetGP"]
+
+
+def _weights(sample_weight, n: int) -> np.ndarray:
+    if sample_weight is None:
+        return np.ones(n)
+    w = np.asarray(sample_weight, dtype=np.float64).reshape(-1)
+    if w.shape != (n,):
+        raise ValueError(f"sample_weight must hold one weight per row ({n}); got shape {w.shape}.")
+    if not np.all(np.isfinite(w)) or np.any(w <= 0):
+        raise ValueError("sample_weight must be positive and finite (no zero weights).")
+    return w
+
+
+def _optimiser(max_iter: int, iterations: list):
+    """L-BFGS-B on the log-marginal likelihood with an iteration cap (sklearn's has none);
+    the iterations of every start are appended to `iterations`."""
+
+    def run(objective, x0, bounds):
+        res = minimize(
+            objective, x0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": max_iter}
+        )
+        iterations.append(int(res.nit))
+        return res.x, res.fun
+
+    return run
+
+
+def _check_xy(X, y, estimator: str):
+    if y is None:
+        raise ValueError(
+            f"{estimator} requires y to be passed, but the target y is None; pass the "
+            "torques y of shape (n_samples,) or (n_samples, n_outputs)."
+        )
+    return check_paired(X, y, min_rows=2)
+
+
+class _MultiOutput:
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = True
+        return tags
+
+
+def _priority(w: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of `k` rows: heaviest first, random among equal weights."""
+    order = np.lexsort((rng.random(len(w)), -w))
+    return np.sort(order[: min(k, len(w))])
+
+
+class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
+    """Independent ARD-RBF Gaussian processes per output on subsets of the data.
+
+    Inputs are standardised, each output is centred and scaled to unit
+    variance; the kernel is ``c * RBF(l_1..l_d) + white``.
+
+    Parameters
+    ----------
+    n_optimise : int, default=300
+        Rows on which the hyperparameters are optimised.
+    n_active : int, default=2000
+        Rows the posterior conditions on (cost ``O(n_active^3)`` per output).
+    n_restarts : int, default=0
+        Extra random starts of the optimiser.
+    max_iter : int, default=60
+        Iterations of the L-BFGS-B optimiser per start (the likelihood of a
+        few hundred rows flattens early; 60 costs a fraction of a second).
+    noise : float, default=1e-2
+        Initial noise variance (standardised units), optimised in ``[1e-8, 1]``.
+    random_state : int, RandomState or None
+        Seeds the subsets and the restarts.
+
+    Attributes
+    ----------
+    n_features_in_, n_outputs_ : int
+    kernels_ : list of kernels
+        Each output's fitted kernel (without the white-noise term).
+    noise_ : ndarray of shape (n_outputs,)
+        Each output's fitted noise variance (standardised units).
+    n_iter_ : int
+        Most optimiser iterations any output needed.
+    X_active_ : ndarray
+        The standardised rows the posterior conditions on.
+    """
+
+    def __init__(
+        self,
+        n_optimise: int = 200,
+        n_active: int = 1500,
+        n_restarts: int = 0,
+        max_iter: int = 60,
+        noise: float = 1e-2,
+        random_state=None,
+    ):
+        self.n_optimise = n_optimise
+        self.n_active = n_active
+        self.n_restarts = n_restarts
+        self.max_iter = max_iter
+        self.noise = noise
+        self.random_state = random_state
+
+    def fit(self, X, y, sample_weight=None) -> SubsetGP:
+        """Fit the hyperparameters and the posterior of every output.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+        y : array-like of shape (n_samples,) or (n_samples, n_outputs)
+        sample_weight : array-like of shape (n_samples,), optional
+            Positive weights: heavier rows are used first, and a row's noise
+            variance is divided by its weight.
+        """
+        check_int(self.n_optimise, "n_optimise", low=2)
+        check_int(self.n_active, "n_active", low=2)
+        check_int(self.n_restarts, "n_restarts", low=0)
+        check_int(self.max_iter, "max_iter", low=1)
+        check_real(self.noise, "noise", low=0.0, low_inclusive=False)
+        X, Y, self._y_1d = _check_xy(X, y, "SubsetGP")
+        w = _weights(sample_weight, len(X))
+        rng = np.random.default_rng(
+            self.random_state
+            if not isinstance(self.random_state, np.random.RandomState)
+            else self.random_state.randint(2**31)
+        )
+        self.n_features_in_ = X.shape[1]
+        self.n_outputs_ = Y.shape[1]
+        self.x_mean_ = X.mean(axis=0)
+        self.x_scale_ = np.where(X.std(axis=0) > 0, X.std(axis=0), 1.0)
+        self.y_mean_ = Y.mean(axis=0)
+        self.y_scale_ = np.where(Y.std(axis=0) > 0, Y.std(axis=0), 1.0)
+        Xs = (X - self.x_mean_) / self.x_scale_
+        Ys = (Y - self.y_mean_) / self.y_scale_
+        opt = _priority(w, self.n_optimise, rng)
+        active = _priority(w, self.n_active, rng)
+        d = X.shape[1]
+        self.kernels_, self.noise_, alphas, iterations = [], [], [], []
+        for j in range(self.n_outputs_):
+            kernel = ConstantKernel(1.0, (1e-3, 1e3)) * RBF(np.ones(d), (1e-2, 1e3)) + WhiteKernel(
+                self.noise, (1e-8, 1.0)
+            )
+            gp = GaussianProcessRegressor(
+                kernel=kernel,
+                optimizer=_optimiser(self.max_iter, iterations),
+                n_restarts_optimizer=self.n_restarts,
+                random_state=int(rng.integers(2**31)),
+            )
+            with warnings.catch_warnings():
+                # Length scales at their bounds mean "irrelevant input": expected, not a fault.
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                gp.fit(Xs[opt], Ys[opt, j])
+            signal, white = gp.kernel_.k1, gp.kernel_.k2
+            K = signal(Xs[active])
+            K[np.diag_indices_from(K)] += white.noise_level / w[active] + 1e-10
+            alphas.append(cho_solve(cho_factor(K, lower=True), Ys[active, j]))
+            self.kernels_.append(signal)
+            self.noise_.append(white.noise_level)
+        self.noise_ = np.array(self.noise_)
+        self.n_iter_ = max(iterations, default=0)
+        self.X_active_ = Xs[active]
+        self.alpha_ = np.stack(alphas, axis=1)
+        return self
+
+    def predict(self, X) -> np.ndarray:
+        """Posterior means, shape (n_samples, n_outputs) (or (n_samples,) for 1-D ``y``)."""
+        check_is_fitted(self, "alpha_")
+        X = as_2d_float(X, "X")
+        check_n_features(X, self.n_features_in_, "SubsetGP", "X")
+        Xs = (X - self.x_mean_) / self.x_scale_
+        out = np.empty((len(X), self.n_outputs_))
+        for j, kernel in enumerate(self.kernels_):
+            out[:, j] = kernel(Xs, self.X_active_) @ self.alpha_[:, j]
+        out = out * self.y_scale_ + self.y_mean_
+        return out[:, 0] if self._y_1d else out
+
+
+class RigidBodyModel:
+    """The nominal inverse dynamics of an arm as a callable ``[q, qd, qdd] -> tau``.
+
+    Parameters
+    ----------
+    arm : local_procrustes.robots.dynamics.ArmDynamics
+        Its description's rigid-body dynamics (:meth:`ArmDynamics.rigid_body`) are used;
+        its unmodelled effects are not.
+    """
+
+    def __init__(self, arm):
+        self.arm = arm
+
+    def __call__(self, X) -> np.ndarray:
+        X = as_2d_float(X, "X")
+        n = self.arm.n_joints
+        check_width(X, 3 * n, "X")
+        return self.arm.rigid_body(X[:, :n], X[:, n : 2 * n], X[:, 2 * n :])
+
+    predict = __call__
+
+
+def _call(model, X: np.ndarray) -> np.ndarray:
+    out = model.predict(X) if hasattr(model, "predict") else model(X)
+    return np.asarray(out, dtype=np.float64).reshape(len(X), -1)
+
+
+class SemiparametricID(_MultiOutput, RegressorMixin, BaseEstimator):
+    """Nominal rigid-body model plus a learned residual, ``tau = nominal(x) + r(x [, s(x)])``.
+
+    Parameters
+    ----------
+    nominal : callable or estimator with ``predict``, optional
+        The target's nominal model on rows ``[q, qd, qdd]`` (e.g.
+        :class:`RigidBodyModel`); used as given, never refitted. None: zero
+        (the learner then learns the whole torque).
+    learner : regressor, default=None
+        Fitted on the residual ``tau - nominal(x)``; None: :class:`SubsetGP`.
+    source_model : callable or fitted estimator, optional
+        The source robot's learned inverse dynamics, evaluated at the same
+        inputs and appended to them ("the source's model as a feature"; needs
+        the same number of joints).
+
+    Attributes
+    ----------
+    learner_ : the fitted residual learner
+    n_features_in_ : int
+    """
+
+    def __init__(self, nominal=None, learner=None, source_model=None):
+        self.nominal = nominal
+        self.learner = learner
+        self.source_model = source_model
+
+    def _features(self, X: np.ndarray) -> np.ndarray:
+        if self.source_model is None:
+            return X
+        return np.hstack([X, _call(self.source_model, X)])
+
+    def _prior(self, X: np.ndarray, n_out: int) -> np.ndarray:
+        if self.nominal is None:
+            return np.zeros((len(X), n_out))
+        return _call(self.nominal, X)
+
+    def fit(self, X, y, sample_weight=None) -> SemiparametricID:
+        """Fit the residual learner (`sample_weight` is passed on when given)."""
+        X, Y, self._y_1d = _check_xy(X, y, "SemiparametricID")
+        self.n_features_in_ = X.shape[1]
+        self.n_outputs_ = Y.shape[1]
+        residual = Y - self._prior(X, Y.shape[1])
+        learner = clone(self.learner) if self.learner is not None else SubsetGP()
+        kwargs = {} if sample_weight is None else {"sample_weight": sample_weight}
+        self.learner_ = learner.fit(self._features(X), residual, **kwargs)
+        return self
+
+    def predict(self, X) -> np.ndarray:
+        """Torques, shape (n_samples, n_joints)."""
+        check_is_fitted(self, "learner_")
+        X = as_2d_float(X, "X")
+        check_n_features(X, self.n_features_in_, "SemiparametricID", "X")
+        out = self._prior(X, self.n_outputs_) + np.reshape(
+            self.learner_.predict(self._features(X)), (len(X), -1)
+        )
+        return out[:, 0] if self._y_1d else out

@@ -1,0 +1,90 @@
+"""pair_unpaired: a permuted affine copy of a cloud is matched back exactly."""
+
+import numpy as np
+import pytest
+from sklearn.linear_model import LinearRegression
+
+from local_procrustes import Procrustes
+from local_procrustes.correspondence import pair_unpaired
+from local_procrustes.mappings import LocalGPMapping
+
+
+def _asymmetric_cloud(n, rng):
+    # Skewed, anisotropic, no mirror symmetry: its shape fixes the alignment. Bounded, so
+    # that no single row has the leverage to hold a wrong match in place (ICP's known
+    # local optimum with heavy tails).
+    z0 = 2.0 * rng.uniform(size=n) ** 2
+    z1 = 0.5 * rng.uniform(-1, 1, size=n) + 0.3 * z0**2
+    z2 = 0.7 * rng.uniform(-1, 1, size=n) + 0.2 * z0
+    return np.column_stack([z0, z1, z2])
+
+
+@pytest.fixture(scope="module")
+def planted():
+    rng = np.random.default_rng(3)
+    X = _asymmetric_cloud(150, rng)
+    A = np.array([[0.5, 0.1, 0.0], [0.0, 2.0, 0.3], [0.2, 0.0, -1.0], [1.0, 1.0, 1.0]])
+    Y = X @ A.T + np.array([1.0, -2.0, 0.5, 3.0])
+    perm = rng.permutation(150)
+    return X, Y[perm], np.argsort(perm)
+
+
+def test_permuted_affine_copy_is_recovered(planted):
+    X, Y, truth = planted
+    found = pair_unpaired(X, Y, mappings=Procrustes(), random_state=0)
+    # An affine map explains the clouds exactly, so nearest neighbours in the mapped
+    # space are the planted partners once the alignment is right.
+    np.testing.assert_array_equal(found.target_index[np.argsort(found.source_index)], truth)
+    assert found.fraction_source == 1.0 and found.fraction_target == 1.0
+    assert found.info["stages"][0]["converged"]
+    assert np.all((found.confidence > 0) & (found.confidence <= 1))
+
+
+def test_any_estimator_and_assignment(planted):
+    X, Y, truth = planted
+    found = pair_unpaired(
+        X, Y, mappings=[LinearRegression()], matching="assignment", random_state=1
+    )
+    assert np.mean(found.target_index == truth[found.source_index]) == 1.0
+
+
+@pytest.mark.parametrize("fit_matches", ["all", "mutual"])
+def test_gp_last_stage_keeps_the_planted_matching(planted, fit_matches):
+    # A GP-corrected PA as the last stage: the PA residual of an affine copy is zero, so
+    # the correction is zero and the matching stays the planted one, whether the stage is
+    # fitted on all matches or on the mutual nearest neighbours only.
+    X, Y, truth = planted
+    found = pair_unpaired(
+        X,
+        Y,
+        mappings=[Procrustes(), LocalGPMapping(base="procrustes")],
+        fit_matches=fit_matches,
+        random_state=0,
+    )
+    np.testing.assert_array_equal(found.target_index[np.argsort(found.source_index)], truth)
+    assert [st["mapping"] for st in found.info["stages"]] == ["Procrustes", "LocalGPMapping"]
+    assert found.info["stages"][1]["converged"]
+
+
+def test_soft_pairs_sum_to_one_and_are_deterministic(planted):
+    X, Y, _ = planted
+    a = pair_unpaired(X, Y, mappings=Procrustes(), soft=True, n_neighbors=4, random_state=5)
+    b = pair_unpaired(X, Y, mappings=Procrustes(), soft=True, n_neighbors=4, random_state=5)
+    assert len(a) == 4 * X.shape[0]
+    np.testing.assert_allclose(np.bincount(a.source_index, weights=a.confidence), 1.0)
+    np.testing.assert_array_equal(a.target_index, b.target_index)
+    np.testing.assert_array_equal(a.confidence, b.confidence)
+
+
+def test_bad_input(planted):
+    X, Y, _ = planted
+    with pytest.raises(TypeError, match="every mapping"):
+        pair_unpaired(X, Y, mappings=[object()])
+    with pytest.raises(ValueError, match="matching"):
+        pair_unpaired(X, Y, matching="greedy")
+    with pytest.raises(ValueError):
+        pair_unpaired(X[:1], Y)
+    with pytest.raises(ValueError, match="fit_matches"):
+        pair_unpaired(X, Y, fit_matches="best")
+    with pytest.raises(TypeError, match="soft"):
+        pair_unpaired(X, Y, soft="yes")

@@ -1,0 +1,128 @@
+"""`lpa pair` and `lpa fit --pairs` end to end, with the bad-input rules of the other commands."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from local_procrustes.cli import main
+from local_procrustes.io import read_table, write_table
+
+
+def _logs(tmp_path, rng):
+    # Two logs of one task: the target log is a shuffled, noisy copy of the source's
+    # positions with a joint column of its own.
+    x = rng.uniform(0, 1, size=(120, 2))
+    perm = rng.permutation(120)
+    src = np.column_stack([x, x[:, 0] + x[:, 1]])
+    tgt = np.column_stack([x[perm] + rng.normal(scale=1e-4, size=(120, 2)), 2 * x[perm, 0]])
+    write_table(tmp_path / "s.csv", src, ["x", "y", "q_s"])
+    write_table(tmp_path / "t.csv", tgt, ["x", "y", "q_t"])
+    return np.argsort(perm)
+
+
+def _pairs(path):
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["source_row", "target_row", "confidence"]
+    return np.array(rows[1:], dtype=float)
+
+
+def test_pair_by_task_then_fit(tmp_path, capsys):
+    truth = _logs(tmp_path, np.random.default_rng(0))
+    out = tmp_path / "pairs.csv"
+    args = ["pair", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), "--by", "task"]
+    assert main([*args, "--tol", "0.01", "-o", str(out)]) == 0
+    assert "source rows" in capsys.readouterr().out
+    pairs = _pairs(out)
+    i, j = pairs[:, 0].astype(int), pairs[:, 1].astype(int)
+    assert len(i) >= 110
+    np.testing.assert_array_equal(j, truth[i])  # the default --match is x,y (shared names)
+    model = tmp_path / "m.npz"
+    fit = ["fit", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), "--method", "pa"]
+    assert main([*fit, "--pairs", str(out), "-o", str(model)]) == 0
+    assert f"on {len(i)} pairs" in capsys.readouterr().out
+
+
+def test_pair_by_time_with_match(tmp_path):
+    s = np.linspace(0, 1, 80)
+    src = np.column_stack([np.cos(3 * s), np.sin(2 * s)])
+    s2 = np.linspace(0, 1, 100) ** 1.3
+    tgt = np.column_stack([np.cos(3 * s2), np.sin(2 * s2), s2])
+    write_table(tmp_path / "a.csv", src, ["u", "v"])
+    write_table(tmp_path / "b.csv", tgt, ["p", "q", "r"])
+    out = tmp_path / "p.csv"
+    argv = ["pair", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--by", "time"]
+    assert main([*argv, "--match", "u,v:p,q", "--max-offset", "0", "-o", str(out)]) == 0
+    pairs = _pairs(out)
+    gap = np.abs(s[pairs[:, 0].astype(int)] - s2[pairs[:, 1].astype(int)])
+    assert gap.max() <= 1.3 * 2 / 79  # within a sample spacing (times the warp's slope)
+
+
+def test_pair_unpaired_writes_one_pair_a_source_row(tmp_path):
+    rng = np.random.default_rng(2)
+    write_table(tmp_path / "s.csv", rng.normal(size=(40, 3)), ["a", "b", "c"])
+    write_table(tmp_path / "t.csv", rng.normal(size=(50, 2)), ["d", "e"])
+    out = tmp_path / "p.csv"
+    argv = ["pair", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), "--by", "unpaired"]
+    assert main([*argv, "-o", str(out)]) == 0
+    pairs = _pairs(out)
+    np.testing.assert_array_equal(pairs[:, 0], np.arange(40))
+    assert np.all((pairs[:, 1] >= 0) & (pairs[:, 1] < 50))
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--by", "task"], "--tol"),
+        (["--by", "task", "--tol", "-1"], "tol"),
+        (["--by", "time", "--match", "x,y"], "S_COLS:T_COLS"),
+        (["--by", "time", "--match", "x,y:x"], "as many"),
+        (["--by", "time", "--match", "x,nope:x,y"], "nope"),
+        (["--by", "unpaired", "--match", "x:x"], "--match is for"),
+        (["--by", "task", "--tol", "1", "--source-columns", "q_s"], "no column names in common"),
+    ],
+)
+def test_pair_bad_input(tmp_path, capsys, extra, message):
+    _logs(tmp_path, np.random.default_rng(1))
+    out = tmp_path / "pairs.csv"
+    argv = ["pair", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), *extra, "-o", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("lpa pair: ") and message in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_pair_missing_file(tmp_path, capsys):
+    out = tmp_path / "p.csv"
+    argv = ["pair", str(tmp_path / "no.csv"), str(tmp_path / "no.csv"), "--by", "time"]
+    assert main([*argv, "-o", str(out)]) == 2
+    assert "no data file" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        ([[0, 200, 1.0]], "outside"),
+        ([[-1, 0, 1.0]], "outside"),
+        ([[0.5, 1, 1.0]], "whole numbers"),
+    ],
+)
+def test_fit_bad_pairs(tmp_path, capsys, rows, message):
+    _logs(tmp_path, np.random.default_rng(0))
+    write_table(tmp_path / "pairs.csv", np.array(rows), ["source_row", "target_row", "confidence"])
+    model = tmp_path / "m.npz"
+    argv = ["fit", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), "--pairs"]
+    assert main([*argv, str(tmp_path / "pairs.csv"), "-o", str(model)]) == 2
+    assert message in capsys.readouterr().err
+    assert not model.exists()
+
+
+def test_fit_without_pairs_still_needs_row_paired_tables(tmp_path, capsys):
+    _logs(tmp_path, np.random.default_rng(0))
+    data, names = read_table(tmp_path / "t.csv")
+    write_table(tmp_path / "t.csv", data[:100], names)
+    argv = ["fit", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), "-o", str(tmp_path / "m")]
+    assert main(argv) == 2
+    assert "--pairs" in capsys.readouterr().err
