@@ -3,9 +3,10 @@
 The paper assumes the correspondences are given (Sec. II, Sec. V: "an
 algorithm that automatically finds correspondences would remove the need for
 human supervision"). Here two logs are recorded separately, one per robot,
-and :mod:`local_procrustes.correspondence` finds the pairs; PA and LPA are
-fitted on them and on true pairs with the same number of rows, and both maps
-are scored on held-out points with their true images.
+and :mod:`local_procrustes.correspondence` finds the pairs; PA, LPA and a
+GP-corrected map (``Config.mappings``) are fitted on them and on baseline
+pairs with the same number of rows (below), and every map is scored on
+held-out points with their true images.
 
 Setups: the paper's 2-link arms (Sec. IV-A, 0.3/0.25 -> 0.6/0.2 m), its
 3-DoF arms (Sec. IV-B, same links) and UR5 -> UR10 (example-robot-data
@@ -14,10 +15,12 @@ descriptions, or the vendor DH tables without that extra). Ways of pairing:
 - ``time``: the same task logged at other speeds. 2-link and 3-DoF: both arms
   run one smooth random joint-space motion, DTW on the joint angles; UR5 ->
   UR10: both track 70 % of a circle in their shared workspace (IK), DTW on the
-  end-effector positions. The target log runs at a varying speed (±50 %),
-  pauses twice (5 % of its time each), has 1.3x the samples, starts 10 % of
-  the task later and the source log ends 10 % earlier. Held-out points: the
-  task's own path (the map is only asked to hold there).
+  end-effector positions; each sample of the sparser log is then paired with
+  the nearest sample of the denser one near the DTW path (``time_refine``).
+  The target log runs at a varying speed (±50 %), pauses twice (5 % of its
+  time each), has 1.3x the samples, starts 10 % of the task later and the
+  source log ends 10 % earlier. Held-out points: the task's own path (the map
+  is only asked to hold there).
 - ``task``: both logs visited the same N positions (``workspace_pairs``,
   target by IK; 3-DoF: the arms of Sec. IV-C, 0.4/0.4 -> 0.3/0.6 m with
   θ3 in [-π/2, 0], because those of Sec. IV-B share no end-effector
