@@ -18,6 +18,22 @@ import numpy as np
 LOG_CUT = 60.0
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _row_log_normaliser(log_p, i):  # pragma: no cover - compiled
+    """``log Σ_k exp(log_p[i, k])`` of row `i`, skipping terms below ``exp(-LOG_CUT)``."""
+    K = log_p.shape[1]
+    top = -np.inf
+    for k in range(K):
+        if log_p[i, k] > top:
+            top = log_p[i, k]
+    total = 0.0
+    for k in range(K):
+        a = log_p[i, k] - top
+        if a >= -LOG_CUT:
+            total += np.exp(a)
+    return np.log(total) + top
+
+
 @numba.njit(cache=True, nogil=True)
 def log_normaliser(log_p):  # pragma: no cover - compiled
     """``log Σ_k exp(log_p[i, k])`` of every row (the log-likelihood of eq. 6).
@@ -25,19 +41,10 @@ def log_normaliser(log_p):  # pragma: no cover - compiled
     Terms below ``exp(-LOG_CUT)`` times a row's largest are skipped (their
     share is below float64 rounding), so a row costs a few exponentials.
     """
-    n, K = log_p.shape
+    n = log_p.shape[0]
     out = np.empty(n)
     for i in range(n):
-        top = -np.inf
-        for k in range(K):
-            if log_p[i, k] > top:
-                top = log_p[i, k]
-        total = 0.0
-        for k in range(K):
-            a = log_p[i, k] - top
-            if a >= -LOG_CUT:
-                total += np.exp(a)
-        out[i] = np.log(total) + top
+        out[i] = _row_log_normaliser(log_p, i)
     return out
 
 
@@ -104,16 +111,7 @@ def normalise_log_rows(log_p):  # pragma: no cover - compiled
     n, K = log_p.shape
     out = np.empty(n)
     for i in range(n):
-        top = -np.inf
-        for k in range(K):
-            if log_p[i, k] > top:
-                top = log_p[i, k]
-        total = 0.0
-        for k in range(K):
-            a = log_p[i, k] - top
-            if a >= -LOG_CUT:
-                total += np.exp(a)
-        norm = np.log(total) + top
+        norm = _row_log_normaliser(log_p, i)
         out[i] = norm
         for k in range(K):
             log_p[i, k] -= norm

@@ -11,6 +11,13 @@ from ._split import CLUSTER_ERRORS
 
 def check_params(est) -> None:
     """Type and range checks of the constructor values of `est` (before the data are known)."""
+    check_mixture_params(est)
+    check_shared_params(est.shared_dim, est.projection)
+    check_real(est.shrinkage, "shrinkage", low=0.0)
+
+
+def check_mixture_params(est) -> None:
+    """The checks of the parameters of Algorithms 1-2 and of the mixture (eqs. 6-10)."""
     check_int(est.latent_dim, "latent_dim", low=1, allow_none=True)
     check_real(est.c_min, "c_min", low=0.0, allow_inf=True)
     check_int(est.n_min, "n_min", low=1, allow_none=True)
@@ -21,8 +28,6 @@ def check_params(est) -> None:
     check_real(est.reg_covar, "reg_covar", low=0.0)
     check_int(est.max_iter, "max_iter", low=0)
     check_real(est.tol, "tol", low=0.0)
-    check_shared_params(est.shared_dim, est.projection)
-    check_real(est.shrinkage, "shrinkage", low=0.0)
 
 
 def resolve_n_min(est, n_rows: int, n_source: int, n_target: int) -> int:

@@ -43,7 +43,8 @@ from ...local._mixture import (
     fit_mixture,
     log_weighted_densities,
 )
-from ...local._split import CLUSTER_ERRORS, cluster_error, initial_mixture
+from ...local._params import check_mixture_params
+from ...local._split import cluster_error, initial_mixture
 from ...procrustes import fit_procrustes
 
 CV_SHRINKAGES = (0.0, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
@@ -232,16 +233,7 @@ reg_covar, max_iter, tol, random_state
         self.random_state = random_state
 
     def _check_params(self, n_rows: int, n_source: int) -> int:
-        check_int(self.latent_dim, "latent_dim", low=1, allow_none=True)
-        check_real(self.c_min, "c_min", low=0.0, allow_inf=True)
-        check_int(self.n_min, "n_min", low=1, allow_none=True)
-        check_int(self.n_init, "n_init", low=1)
-        check_choice(self.cluster_error, "cluster_error", CLUSTER_ERRORS)
-        check_int(self.n_components_predict, "n_components_predict", low=1, allow_none=True)
-        check_real(self.reg, "reg", low=0.0, low_inclusive=False, high=1.0)
-        check_real(self.reg_covar, "reg_covar", low=0.0)
-        check_int(self.max_iter, "max_iter", low=0)
-        check_real(self.tol, "tol", low=0.0)
+        check_mixture_params(self)
         n_min = n_source if self.n_min is None else self.n_min
         if n_min < n_source:
             raise ValueError(
