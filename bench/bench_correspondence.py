@@ -14,7 +14,9 @@ and the wall time of the pairing itself. ``--out rows.csv`` keeps the rows.
         --sizes 1000 --unpaired-sizes 1000 --noises 0 --unpaired-stages pa,lpa,gp
 
 measures a refinement with a GP last stage (``--fit-matches mutual``: fitted on mutual
-nearest neighbours only).
+nearest neighbours only). ``--no-time-interpolate`` fits ``time`` on the logged rows of the
+pairs instead of the rows interpolated at their sub-sample positions (BENCHMARKS.md,
+"Correspondences", third round: before / after).
 """
 
 from __future__ import annotations
@@ -47,6 +49,11 @@ def main() -> None:
     ap.add_argument(
         "--no-time-refine", action="store_true", help="time: mutual-best DTW cells (before)"
     )
+    ap.add_argument(
+        "--no-time-interpolate",
+        action="store_true",
+        help="time: fit on the logged rows, not on rows interpolated at sub-sample positions",
+    )
     ap.add_argument("--out")
     args = ap.parse_args()
     config = dataclasses.replace(
@@ -56,6 +63,7 @@ def main() -> None:
         unpaired_stages=tuple(args.unpaired_stages.split(",")),
         unpaired_fit_matches=args.fit_matches,
         time_refine=not args.no_time_refine,
+        time_interpolate=not args.no_time_interpolate,
     )
     setups = args.setups.split(",")
     big = set(args.unpaired_big_setups.split(","))

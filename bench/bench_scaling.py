@@ -271,22 +271,51 @@ def sweep_lwpr(init_ds, n_train=10_000, n_test=10_000, epochs=5):
     )
 
 
-def lpa_fit_and_predict(repeats: int = 3) -> None:
+def lpa_fit_and_predict(repeats: int = 3, predict_repeats: int = 7) -> None:
     """Issue 13's LPA goals: fit of the 3-DoF set-up at N = 10 000, predict of 100 000 rows.
 
-    The fit with Algorithm 2's compiled 2-means against the same fit with
-    scikit-learn's ``KMeans`` in its place (``_split.two_means`` swapped),
-    alternating in this process; both must give the same model. Predict
-    against the arithmetic bound of ``bench_mapping.py``: K x 2 (d_t d_s + q)
-    flops a row at the GEMM rate measured here and now.
+    The fit against the same fit with the previous steps swapped back in,
+    alternating in this process (``repeats`` each, best reported): the E step
+    of scikit-learn's loop with dense (n, K) log-responsibilities (the base
+    class's ``_e_step``; the fused one is ``_mixture.e_step``), Algorithm 2's
+    cluster errors by LAPACK ``lstsq`` and its 2-means by scikit-learn's
+    ``KMeans``. Every variant must give the same K, labels and predictions.
+    Predict against the arithmetic bound of ``bench_mapping.py`` (K x 2 (d_t
+    d_s + q) flops a row at the GEMM rate): a 1500^3 GEMM and the predict are
+    timed in turn (single thread, CPU time), and the median of the
+    ``predict_repeats`` ratios is reported, so that a change of the machine's
+    load moves both sides of one ratio alike.
     """
     from sklearn.cluster import KMeans
+    from sklearn.mixture._base import BaseMixture
 
     from local_procrustes import LocalProcrustes
-    from local_procrustes.local import _split
+    from local_procrustes.local import _mixture, _split
 
     def sklearn_two_means(C, seed, rs=None):
         return KMeans(n_clusters=2, n_init=1, random_state=seed).fit_predict(C)
+
+    def lstsq_cluster_error(Zs, Zt, kind):
+        S, T = Zs - Zs.mean(axis=0), Zt - Zt.mean(axis=0)
+        residual = T - S @ np.linalg.lstsq(S, T, rcond=None)[0]
+        sum_sq = float(np.einsum("ij,ij->", residual, residual))
+        n = Zs.shape[0]
+        return math.sqrt(sum_sq) / n if kind == "paper" else math.sqrt(sum_sq / n)
+
+    originals = (_split.two_means, _split.cluster_error)
+    variants = {
+        "this code": {},
+        "dense E step (scikit-learn's _e_step)": {"e_step": True},
+        "dense E step + lstsq cluster errors": {"e_step": True, "lstsq": True},
+        "dense E step + lstsq + scikit-learn KMeans": {"e_step": True, "lstsq": True, "km": True},
+    }
+
+    fused_e_step = _mixture.VectorisedGaussianMixture._e_step
+
+    def swap(e_step=False, lstsq=False, km=False):
+        _mixture.VectorisedGaussianMixture._e_step = BaseMixture._e_step if e_step else fused_e_step
+        _split.cluster_error = lstsq_cluster_error if lstsq else originals[1]
+        _split.two_means = sklearn_two_means if km else originals[0]
 
     Xs, Xt = three_dof_pairs(10_000, np.random.default_rng(0))
     Q = three_dof_pairs(100_000, np.random.default_rng(1))[0]
@@ -295,40 +324,49 @@ def lpa_fit_and_predict(repeats: int = 3) -> None:
         return LocalProcrustes(latent_dim=None, n_min=10, c_min=1e-3, random_state=0).fit(Xs, Xt)
 
     fit()  # compile / load the kernels
-    compiled = _split.two_means
-    times = {"compiled 2-means": [], "scikit-learn KMeans": []}
+    times = {name: [] for name in variants}
     models = {}
-    for _ in range(repeats):
-        for name, impl in (
-            ("compiled 2-means", compiled),
-            ("scikit-learn KMeans", sklearn_two_means),
-        ):
-            _split.two_means = impl
-            try:
+    try:
+        for _ in range(repeats):
+            for name, flags in variants.items():
+                swap(**flags)
                 t0 = time.process_time()
                 models[name] = fit()
                 times[name].append(time.process_time() - t0)
-            finally:
-                _split.two_means = compiled
-    a, b = models.values()
-    same = np.array_equal(a.labels_, b.labels_) and np.array_equal(a.predict(Q), b.predict(Q))
+    finally:
+        swap()
+    ref = models["this code"]
+    ref_pred = ref.predict(Q)
     print(f"\n### LPA fit, 3-DoF set-up, N = 10 000 (best of {repeats}, same process)\n")
+    print("| variant | fit (s) | ratio | K | n_iter | same labels | max rel. change of predict |")
+    print("|---|---:|---:|---:|---:|---|---:|")
+    best = min(times["this code"])
     for name, ts in times.items():
-        print(f"- {name}: {min(ts):.3f} s (K = {models[name].n_clusters_})")
-    best = {k: min(v) for k, v in times.items()}
-    ratio = best["scikit-learn KMeans"] / best["compiled 2-means"]
-    print(f"- ratio {ratio:.2f}; identical labels and predictions: {same}")
+        m = models[name]
+        change = np.max(np.abs(m.predict(Q) - ref_pred)) / np.max(np.abs(ref_pred))
+        print(
+            f"| {name} | {min(ts):.3f} | {min(ts) / best:.2f} | {m.n_clusters_} | {m.n_iter_} "
+            f"| {np.array_equal(m.labels_, ref.labels_)} | {change:.1e} |"
+        )
     rng = np.random.default_rng(0)
     big = rng.normal(size=(1500, 1500))
-    t_gemm = min(_timed(lambda: big @ big) for _ in range(3))
-    rate = 2 * 1500**3 / t_gemm
-    K, d = a.gmm_.means_.shape
+    K, d = ref.gmm_.means_.shape
     q = d * (d + 1) // 2 + d + 1
-    bound = Q.shape[0] * K * 2 * (Xt.shape[1] * Xs.shape[1] + q) / rate
-    t_pred = min(_timed(lambda: a.predict(Q)) for _ in range(5))
+    flops = Q.shape[0] * K * 2 * (Xt.shape[1] * Xs.shape[1] + q)
+    rates, t_preds, ratios = [], [], []
+    for _ in range(predict_repeats):
+        rate = 2 * 1500**3 / _timed(lambda: big @ big)
+        t_pred = _timed(lambda: ref.predict(Q))
+        rates.append(rate)
+        t_preds.append(t_pred)
+        ratios.append(t_pred * rate / flops)
     print(
-        f"- predict of {Q.shape[0]} rows: {t_pred:.3f} s; GEMM {rate / 1e9:.1f} GFLOP/s here, "
-        f"bound {bound:.3f} s; ratio {t_pred / bound:.2f}"
+        f"\n- predict of {Q.shape[0]} rows (K = {K}), {predict_repeats} interleaved repeats: "
+        f"median {np.median(t_preds):.3f} s (min {min(t_preds):.3f}); GEMM median "
+        f"{np.median(rates) / 1e9:.1f} GFLOP/s (range {min(rates) / 1e9:.1f}–"
+        f"{max(rates) / 1e9:.1f}), bound {flops / np.median(rates):.3f} s; "
+        f"ratio predict / bound: median {np.median(ratios):.2f} "
+        f"(range {min(ratios):.2f}–{max(ratios):.2f})"
     )
 
 

@@ -21,10 +21,11 @@ def _logs(tmp_path, rng):
     return np.argsort(perm)
 
 
-def _pairs(path):
+def _pairs(path, positions=False):
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == ["source_row", "target_row", "confidence"]
+    extra = ["source_position", "target_position"] if positions else []
+    assert rows[0] == ["source_row", "target_row", "confidence", *extra]
     return np.array(rows[1:], dtype=float)
 
 
@@ -54,9 +55,49 @@ def test_pair_by_time_with_match(tmp_path):
     out = tmp_path / "p.csv"
     argv = ["pair", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--by", "time"]
     assert main([*argv, "--match", "u,v:p,q", "--max-offset", "0", "-o", str(out)]) == 0
-    pairs = _pairs(out)
+    pairs = _pairs(out, positions=True)
     gap = np.abs(s[pairs[:, 0].astype(int)] - s2[pairs[:, 1].astype(int)])
     assert gap.max() <= 1.3 * 2 / 79  # within a sample spacing (times the warp's slope)
+    np.testing.assert_array_equal(pairs[:, 3], pairs[:, 0])  # the sparser log: whole rows
+    assert np.all(np.abs(pairs[:, 4] - pairs[:, 1]) <= 1.0)
+    assert main([*argv, "--match", "u,v:p,q", "--no-interpolate", "-o", str(out)]) == 0
+    _pairs(out)  # three columns
+
+
+def test_fit_reads_sub_sample_positions(tmp_path, capsys):
+    # The target log holds the source's signal at other instants plus a linear function of
+    # it; PA on the interpolated rows is exact up to the interpolation error (~1e-9 here,
+    # a quintic at spacing 1/130 of this smooth path), on whole rows half a sample off.
+    s = np.linspace(0, 1, 100)
+    src = np.column_stack([np.cos(3 * s), np.sin(2 * s)])
+    s2 = np.linspace(0, 1, 130) ** 1.2
+    sig = np.column_stack([np.cos(3 * s2), np.sin(2 * s2)])
+    tgt = np.column_stack([sig, sig @ np.array([[2.0, 0.5], [-1.0, 1.5]]) + 0.3])
+    write_table(tmp_path / "a.csv", src, ["x", "y"])
+    write_table(tmp_path / "b.csv", tgt, ["x", "y", "p", "q"])
+    rmse = {}
+    for flag in ([], ["--no-interpolate"]):
+        out = tmp_path / "p.csv"
+        argv = ["pair", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--by", "time"]
+        assert main([*argv, "--max-offset", "0", *flag, "-o", str(out)]) == 0
+        fit = ["fit", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--method", "pa"]
+        capsys.readouterr()
+        assert main([*fit, "--pairs", str(out), "-o", str(tmp_path / "m.npz")]) == 0
+        text = capsys.readouterr().out
+        rmse[bool(flag)] = float(text.split("training RMSE ")[1].split(";")[0])
+    assert rmse[False] < 1e-6 < 1e-3 < rmse[True]
+
+
+def test_fit_rejects_positions_outside_the_table(tmp_path, capsys):
+    _logs(tmp_path, np.random.default_rng(0))
+    names = ["source_row", "target_row", "confidence", "source_position", "target_position"]
+    write_table(tmp_path / "pairs.csv", np.array([[0, 1, 1.0, 0.0, 119.5]]), names)
+    model = tmp_path / "m.npz"
+    argv = ["fit", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), "--pairs"]
+    assert main([*argv, str(tmp_path / "pairs.csv"), "-o", str(model)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("lpa fit: ") and "target_position 119.5 is outside" in err
+    assert err.count("\n") == 1 and not model.exists()
 
 
 def test_pair_unpaired_writes_one_pair_a_source_row(tmp_path):

@@ -39,7 +39,7 @@ ROOT = "__init__"  # the table's name of the package's own __init__.py
 RUNGS: tuple[tuple[str, tuple[str, ...], str], ...] = (
     # layer            modules                                                      within
     ("leaves", ("_validation", "_threads"), "none"),
-    ("leaves", ("_linalg", "_serialization"), "none"),
+    ("leaves", ("_linalg", "_serialization", "_gp"), "none"),
     ("leaves", ("_projection",), "none"),
     # robots: chain knows nothing of IK; ik, arms, urdf stand on chain.
     ("robots", ("robots._lm_kernel", "robots.chain"), "none"),

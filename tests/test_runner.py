@@ -118,3 +118,21 @@ def test_bad_arguments():
         run_experiment("twolink", CONFIG, jobs=0)
     with pytest.raises(ValueError, match="unknown setting"):
         experiments.config_for("twolink", "tiny", {"n_rums": 3})
+
+
+def test_costliest_runs_start_first():
+    # Longest-processing-time order: every experiment states a run's cost, artefacts go
+    # first, and within one experiment the runs keep their order.
+    from local_procrustes.runner import Task, _longest_first
+
+    for name in experiments.names():
+        assert experiments.get(name).RUN_COST > 0, name
+    tasks = [
+        Task("twolink", "artefacts", 0, 1, "a"),
+        Task("twolink", "run", 0, 1, "b"),
+        Task("twolink", "run", 1, 2, "c"),
+        Task("dynamics", "run", 0, 3, "d"),
+        Task("dynamics", "run", 1, 4, "e"),
+        Task("threedof", "run", 0, 5, "f"),
+    ]
+    assert [t.key for t in _longest_first(tasks)] == ["a", "d", "e", "f", "b", "c"]

@@ -447,7 +447,8 @@ def _add_model_parsers(sub) -> None:
         "--pairs",
         metavar="PAIRS.csv",
         help="fit on the rows these pairs name (columns source_row,target_row, as written "
-        "by lpa pair) instead of pairing the rows by position",
+        "by lpa pair; optional source_position,target_position: fractional rows, read by "
+        "a local polynomial between the table's rows) instead of pairing the rows by position",
     )
     fit.set_defaults(func=_fit_model)
 
@@ -517,7 +518,23 @@ def _rows_of_pairs(path: str, Xs, Xt):
                 f"{path}, pair {line + 1}: {label} row {idx[line, k]} is outside the {n} data "
                 f"rows of the {label} table (0-based indices)"
             )
-    return Xs[idx[:, 0]], Xt[idx[:, 1]]
+    rows = [Xs[idx[:, 0]], Xt[idx[:, 1]]]
+    # Sub-sample pairs (lpa pair --by time): read the table between its rows there.
+    from .correspondence import interpolate_rows
+
+    for k, (label, X) in enumerate((("source", Xs), ("target", Xt))):
+        if f"{label}_position" not in names:
+            continue
+        u = data[:, names.index(f"{label}_position")]
+        bad = ~np.isfinite(u) | (u < 0) | (u > X.shape[0] - 1)
+        if bad.any():
+            line = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"{path}, pair {line + 1}: {label}_position {u[line]:g} is outside the "
+                f"{X.shape[0]} data rows of the {label} table (0-based, 0 .. {X.shape[0] - 1})"
+            )
+        rows[k] = interpolate_rows(X, u)
+    return rows[0], rows[1]
 
 
 def _match_arg(text: str | None):
@@ -563,12 +580,14 @@ def _pair_rows(args: argparse.Namespace) -> int:
             S = _columns_of(Xs, s_names, match[0], args.source)
             T = _columns_of(Xt, t_names, match[1], args.target)
             if args.by == "time":
-                found = pair_by_time(S, T, max_offset=args.max_offset)
+                found = pair_by_time(
+                    S, T, max_offset=args.max_offset, interpolate=not args.no_interpolate
+                )
             else:
                 if args.tol is None:
                     raise ValueError("--by task needs --tol, the largest distance of a pair")
                 found = pair_by_task_space(S, T, args.tol, ratio=args.ratio)
-        write_table(args.output, found.as_table(), ["source_row", "target_row", "confidence"])
+        write_table(args.output, found.as_table(), found.table_columns)
     except (OSError, ValueError, TypeError) as err:
         return _model_error("pair", err)
     print(
@@ -601,7 +620,8 @@ def _add_pair_parser(sub) -> None:
         help="find pairs of rows of two robots' logs (by time, by task space, or unpaired)",
         description="Pair the rows of a source robot's log with those of a target robot's log, "
         "recorded separately, and write source_row,target_row,confidence (0-based data rows, "
-        "one line a pair) for lpa fit --pairs.",
+        "one line a pair; --by time adds source_position,target_position, the fractional "
+        "rows of the sub-sample alignment) for lpa fit --pairs.",
     )
     pair.add_argument("source", help="source log (CSV with header, or .npy)")
     pair.add_argument("target", help="target log (CSV with header, or .npy)")
@@ -630,6 +650,12 @@ def _add_pair_parser(sub) -> None:
         type=_unit_float,
         default=0.25,
         help="time: share of each log at either end that may lie outside the other",
+    )
+    pair.add_argument(
+        "--no-interpolate",
+        action="store_true",
+        help="time: whole rows only (default: also write source_position,target_position, "
+        "the fractional rows of the sub-sample alignment, which lpa fit --pairs reads)",
     )
     pair.add_argument("--soft", action="store_true", help="unpaired: 5 weighted pairs a row")
     pair.add_argument("--seed", type=_non_negative_int, default=0, help="unpaired: random_state")

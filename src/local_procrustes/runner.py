@@ -23,6 +23,7 @@ import functools
 import hashlib
 import io
 import json
+import math
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -251,6 +252,25 @@ def _tasks(name: str, config, base_seed: int) -> list[Task]:
     return tasks
 
 
+def _longest_first(tasks: list[Task]) -> list[Task]:
+    """`tasks` with the runs of the costliest experiments first (artefacts before all runs).
+
+    Two workers finish a batch of runs soonest when the long ones start first
+    (longest-processing-time scheduling): otherwise the last experiment's long
+    runs start when the rest is done and the batch ends with one busy worker.
+    The cost is an experiment module's ``RUN_COST`` (CPU seconds of one run at
+    paper scale, a rough figure; 0 when absent). The order changes when a run
+    starts, never its numbers (each run is a pure function of config and seed).
+    """
+
+    def cost(task: Task) -> float:
+        if task.kind != "run":
+            return math.inf
+        return float(getattr(_experiments.get(task.experiment), "RUN_COST", 0.0))
+
+    return sorted(tasks, key=cost, reverse=True)
+
+
 def run_experiments(
     configs: dict[str, Any],
     *,
@@ -313,7 +333,9 @@ def run_experiments(
             if hit is not None:
                 done[(name, t.kind, t.index)] = hit
                 n_cached[name] += 1
-    pending = [t for name in configs for t in tasks[name] if (name, t.kind, t.index) not in done]
+    pending = _longest_first(
+        [t for name in configs for t in tasks[name] if (name, t.kind, t.index) not in done]
+    )
     several = len(configs) > 1
     outer = tqdm(
         total=len(configs), desc="experiments", unit="exp", disable=not (progress and several)

@@ -117,3 +117,162 @@ def test_nearest_on_path_when_the_source_is_the_denser_log():
         pair_by_time(_path(s_src), _path(s_tgt), refine="yes")
     with pytest.raises(ValueError, match="reach"):
         pair_by_time(_path(s_src), _path(s_tgt), reach=-1)
+
+
+# -- sub-sample alignment (interpolate=True) ---------------------------------------------------
+#
+# Planted fractional positions are recovered to a tolerance derived from the interpolation
+# error. The interpolant is a polynomial through 6 consecutive rows (interpolate_rows); its
+# error at x is |g⁽⁶⁾(ξ)| / 6! · |∏(x - x_m)| (Lagrange remainder), the product at most 17 on
+# any stencil holding the interval (row units), and Cauchy's estimate bounds the derivative of
+# the analytic log g: |g⁽⁶⁾| <= 6! max_{|z - τ| = r} |g(z)| / r⁶. With ε that bound (in the
+# scaled signal pair_by_time compares), the point found lies within 2ε of the true one, so
+# along a curve of speed >= v_min a row, the position is within 2 ε / v_min rows (plus the
+# rounding of the polynomial's evaluation).
+
+
+def _scaled(S, T):
+    both = np.vstack([S, T])
+    scale = both.std(axis=0)
+    return both.mean(axis=0), np.maximum(scale, 0.1 * scale.max())
+
+
+def _interpolation_bound(g, tau, h, mean, scale):
+    """Cauchy/Lagrange bound on the interpolation error of rows g(tau_j), spacing h in tau."""
+    best = np.inf
+    for r in (0.05, 0.1, 0.2, 0.3, 0.5, 1.0):
+        z = tau[:, None] + r * np.exp(1j * np.linspace(0, 2 * np.pi, 64, endpoint=False))
+        vals = (g(z.ravel()) - mean) / scale  # complex rows, scaled as pair_by_time does
+        m_r = float(np.abs(vals).max()) * 1.05  # 64 points a circle: a 5 % margin on the max
+        best = min(best, 17.0 * m_r * (h / r) ** 6)
+    return best
+
+
+def _speed(g, tau, h, mean, scale):
+    d = 1e-6
+    return float(np.linalg.norm((g(tau + d) - g(tau - d)) / (2 * d) / scale, axis=1).min() * h)
+
+
+def _rounding(scale_rows):
+    # Evaluating the stencil's polynomial: at most eps x sum_p |x^p| |V^-1|_p x max|value|.
+    from local_procrustes.correspondence._result import _NODES, _VANDERMONDE_INV
+
+    x = np.linspace(0, _NODES - 1, 200)[:, None] ** np.arange(_NODES)
+    lebesgue = float((np.abs(x) @ np.abs(_VANDERMONDE_INV)).sum(axis=1).max())
+    return 8 * np.finfo(float).eps * lebesgue * scale_rows
+
+
+def _path_c(s):
+    return np.column_stack([np.cos(3 * s) + 2 * s, np.sin(5 * s) + s])
+
+
+def test_planted_sub_sample_shift_and_rate_are_recovered():
+    # Target rows at s = (j + 0.37) h_t (a sub-sample shift) and 1.3x the source's rate.
+    n_t, shift = 390, 0.37
+    h_t = 1.0 / (n_t + 1)
+    s_tgt = (np.arange(n_t) + shift) * h_t
+    s_src = np.linspace(s_tgt[0], s_tgt[-1], 300)
+    S, T = _path_c(s_src), _path_c(s_tgt)
+    found = pair_by_time(S, T, max_offset=0.0)
+    assert found.interpolated and len(found) == 300
+    np.testing.assert_array_equal(found.source_position, found.source_index)
+    truth = s_src[found.source_index] / h_t - shift
+    mean, scale = _scaled(S, T)
+    eps = _interpolation_bound(_path_c, s_tgt, h_t, mean, scale)
+    v_min = _speed(_path_c, s_tgt, h_t, mean, scale)
+    tol = 2 * (eps + _rounding(np.abs((T - mean) / scale).max())) / v_min
+    err = np.abs(found.target_position - truth)
+    assert err.max() <= tol
+    # The whole-row pairs are up to half a row off: the gain is real, not rounding.
+    assert np.abs(found.target_index - truth).max() > 0.4
+    assert np.all(np.abs(found.target_position - found.target_index) <= 1.0)
+    # take() reads every column at the positions: a column the pairing never saw (a
+    # nonlinear function of the task, |h'| <= 3 a unit of s) is the true one within its own
+    # interpolation bound plus the position error times its slope.
+    extra = lambda s: np.column_stack([np.exp(s) * np.sin(2 * s)])  # noqa: E731
+    Xt = np.hstack([T, extra(s_tgt)])
+    _, rows = found.take(S, Xt)
+    want = extra(s_src[found.source_index])[:, 0]
+    bound_extra = _interpolation_bound(extra, s_tgt, h_t, 0.0, 1.0) + 3 * tol * h_t
+    assert np.abs(rows[:, 2] - want).max() <= bound_extra + _rounding(3.0)
+    _, whole = found.take(S, Xt, interpolate=False)
+    assert np.abs(whole[:, 2] - want).max() > 100 * bound_extra
+
+
+def test_planted_smooth_time_warp_is_recovered():
+    # The target runs at a varying speed s = τ + b sin(2πτ) (monotone: 2πb < 1).
+    b, n_t = 0.08, 420
+    h = 1.0 / (n_t - 1)
+    tau = np.arange(n_t) * h
+    warp = lambda t: t + b * np.sin(2 * np.pi * t)  # noqa: E731
+    g = lambda t: _path_c(warp(t))  # noqa: E731
+    s_src = np.linspace(0.0, 1.0, 300)
+    S, T = _path_c(s_src), g(tau)
+    found = pair_by_time(S, T, max_offset=0.0)
+    # Where the target runs 1.5x faster it is locally the sparser log: one to one drops a few.
+    assert len(found) >= 290 and found.info["kinked_pairs"] == 0
+    # True position: invert the warp (Newton, to machine precision).
+    t = s_src[found.source_index].copy()
+    for _ in range(40):
+        t -= (warp(t) - s_src[found.source_index]) / (1 + 2 * np.pi * b * np.cos(2 * np.pi * t))
+    truth = t / h
+    mean, scale = _scaled(S, T)
+    eps = _interpolation_bound(g, tau, h, mean, scale)
+    tol = 2 * (eps + _rounding(np.abs((T - mean) / scale).max())) / _speed(g, tau, h, mean, scale)
+    assert np.abs(found.target_position - truth).max() <= tol
+    assert np.abs(found.target_index - truth).max() > 0.3
+
+
+def test_pause_kinks_are_dropped_and_the_rest_recovered():
+    # Constant speed with a pause whose start and end fall between samples (half a step in
+    # and out, as a trapezoid-integrated speed gives): no 6-row stencil is smooth there.
+    n_t = 400
+    step = np.ones(n_t - 1)
+    step[150:200] = 0.0
+    step[149] = step[200] = 0.5
+    s_tgt = np.concatenate([[0.0], np.cumsum(step)]) / step.sum()
+    h = 1.0 / step.sum()  # spacing in s where the target moves
+    s_src = np.linspace(0.0, 1.0, 250)
+    S, T = _path_c(s_src), _path_c(s_tgt)
+    found = pair_by_time(S, T, max_offset=0.0)
+    kept = pair_by_time(S, T, max_offset=0.0, drop_kinks=False)
+    assert (
+        1 <= found.info["kinked_pairs"] <= 4
+        and len(kept) == len(found) + found.info["kinked_pairs"]
+    )
+    mean, scale = _scaled(S, T)
+    eps = _interpolation_bound(_path_c, s_tgt, h, mean, scale)
+    tol_x = 2 * (eps + _rounding(np.abs((T - mean) / scale).max()))
+    # Every kept pair's interpolated target row is the true point within the bound (scaled).
+    _, rows = found.take(S, T)
+    err = np.linalg.norm((rows - S[found.source_index]) / scale, axis=1)
+    assert err.max() <= tol_x
+    # The dropped ones were off by far more (a kink: O(h^2)), and still inside the log.
+    _, rows_k = kept.take(S, T)
+    err_k = np.linalg.norm((rows_k - S[kept.source_index]) / scale, axis=1)
+    assert err_k.max() > 100 * tol_x
+    assert np.all((kept.target_position >= 0) & (kept.target_position <= n_t - 1))
+
+
+def test_denser_source_gets_the_fractional_position():
+    s_src = np.linspace(0.0, 1.0, 390)
+    s_tgt = np.linspace(0.0, 1.0, 300)
+    found = pair_by_time(_path_c(s_src), _path_c(s_tgt), max_offset=0.0)
+    np.testing.assert_array_equal(found.target_position, found.target_index)
+    truth = s_tgt[found.target_index] * 389
+    assert np.abs(found.source_position - truth).max() < 1e-6  # ~1e-10 by the bound above
+    assert np.abs(found.source_index - truth).max() > 0.3
+
+
+def test_interpolate_false_keeps_whole_rows():
+    S = _path_c(np.linspace(0, 1, 100))
+    T = _path_c(np.linspace(0, 1, 130))
+    found = pair_by_time(S, T, max_offset=0.0, interpolate=False)
+    assert not found.interpolated and found.target_position is None
+    assert found.table_columns == ["source_row", "target_row", "confidence"]
+    _, b = found.take(S, T)
+    np.testing.assert_array_equal(b, T[found.target_index])
+    with pytest.raises(TypeError, match="interpolate"):
+        pair_by_time(S, T, interpolate=1)
+    with pytest.raises(TypeError, match="drop_kinks"):
+        pair_by_time(S, T, drop_kinks="no")

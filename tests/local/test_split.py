@@ -143,3 +143,25 @@ def test_split_clusters_unchanged_by_the_compiled_two_means(monkeypatch):
     slow = split(Xs, Xt, 1e-3, 8, seed=2)
     assert fast[1] == slow[1] > 5
     np.testing.assert_array_equal(fast[0], slow[0])
+
+
+def test_compiled_cluster_error_equals_lapack_lstsq():
+    # The Householder QR residual against LAPACK's SVD lstsq on centred rows. Both are
+    # backward stable, so they agree to the LS residual's condition number: to first
+    # order |dr| / |r| <= c eps n (cond(S) + cond(S)^2 |T - r| / |r|) (Wedin; Higham,
+    # Accuracy and Stability, Thm. 20.1). With cond(S) <= 30 and |T| / |r| <= 1e3 here,
+    # eps n ... ~ 2e-16 * 400 * 1e6 = 8e-8 bounds it; rtol 1e-7.
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        n, d, m = int(rng.integers(20, 400)), int(rng.integers(1, 7)), int(rng.integers(1, 7))
+        S = rng.normal(size=(n, d)) * rng.uniform(0.1, 3.0, size=d) + rng.normal(scale=5, size=d)
+        T = S @ rng.normal(size=(d, m)) + 1e-3 * rng.normal(size=(n, m)) + rng.normal(size=m)
+        Sc, Tc = S - S.mean(axis=0), T - T.mean(axis=0)
+        r = Tc - Sc @ np.linalg.lstsq(Sc, Tc, rcond=None)[0]
+        want = float(np.einsum("ij,ij->", r, r))
+        for kind, expect in (("rmse", np.sqrt(want / n)), ("paper", np.sqrt(want) / n)):
+            assert _split.cluster_error(S, T, kind) == pytest.approx(expect, rel=1e-7)
+    # Few rows (n <= 2 d): LAPACK's lstsq itself. d + 1 rows: the centred rows span the
+    # zero-sum vectors, which hold the centred targets, so the fit is exact.
+    S, T = rng.normal(size=(4, 3)), rng.normal(size=(4, 2))
+    assert _split.cluster_error(S, T, "rmse") == pytest.approx(0.0, abs=1e-12)

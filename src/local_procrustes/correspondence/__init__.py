@@ -13,12 +13,20 @@ functions find the pairs in two logs recorded separately, one per robot:
   with re-matching.
 
 Each returns :class:`Correspondences`: source and target row indices, a
-confidence a pair and the share of each log that found a partner.
+confidence a pair and the share of each log that found a partner; pairs by time
+also carry fractional row positions (sub-sample alignment), read by
+:func:`interpolate_rows`.
 """
 
-from ._result import Correspondences
+from ._result import Correspondences, interpolate_rows
 from .by_time import pair_by_time
 from .task_space import pair_by_task_space
 from .unpaired import pair_unpaired
 
-__all__ = ["Correspondences", "pair_by_task_space", "pair_by_time", "pair_unpaired"]
+__all__ = [
+    "Correspondences",
+    "interpolate_rows",
+    "pair_by_task_space",
+    "pair_by_time",
+    "pair_unpaired",
+]

@@ -8,10 +8,11 @@ samples. A warping path cell is the best *monotone* choice, not the nearest
 sample, so each sample of the sparser log is then paired with the sample of
 the denser log nearest to it in the signal among those the path aligns
 nearby (``refine``; one to one). Two logs sampled at different instants
-hold no exact pair: a pair stays up to half a sample of the denser log
-apart, which is what an alignment of logged rows can reach (BENCHMARKS.md,
-"Correspondences": the found pairs fit as well as the pairs of logged rows
-nearest in true task time).
+hold no exact pair: a pair of logged rows stays up to half a sample of the
+denser log apart. ``interpolate`` (sub-sample alignment) therefore places
+each paired sample between the rows of the denser log, at the point of a
+local quintic through them nearest in the signal, and the pairs are fitted
+on rows interpolated there (BENCHMARKS.md, "Correspondences", third round).
 
 The alignment itself is dtaidistance's C implementation (``dtw_ndim``,
 multivariate "dependent" DTW with psi relaxation for free starts and ends):
@@ -28,10 +29,20 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import as_2d_float, check_int, check_real
-from ._result import Correspondences
+from ._result import (
+    _NODES,
+    Correspondences,
+    _coefficients,
+    _evaluate,
+    _roughness,
+    _stencil_start,
+)
 
 __all__ = ["pair_by_time"]
 
+# A stencil this many times rougher than the log's median straddles a kink (noise-free
+# smooth logs: rougher by 1e4 or more there; noise keeps the ratio below ~10).
+_KINK_FACTOR = 1000.0
 # 2.5e8 cells of 8 bytes: 2 GB for the full DTW matrix, the most we let one call hold.
 _MAX_CELLS = 250_000_000
 
@@ -109,6 +120,73 @@ def _nearest_on_path(
     return a[keep], b[keep], d[keep]
 
 
+def _subsample_positions(
+    A: np.ndarray, B: np.ndarray, a: np.ndarray, b: np.ndarray, kink_factor: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fractional row of the denser log B nearest to each paired sample ``A[a]``.
+
+    Minimises ``|| A[a] - C(u) ||`` over ``u`` in ``[b - 1, b + 1]`` (the two row
+    intervals beside the matched row ``b``) and in the intervals beside both ends of a
+    stationary run holding ``b`` (a pause: its exit is as near as its entry), ``C`` the
+    local polynomial of
+    :func:`interpolate_rows` (the same one that later builds the rows at ``u``). On
+    each interval the squared distance is a polynomial of ``u``: it is sampled on a
+    grid of 9 points, then Newton steps (clipped to the interval, only where the
+    curvature is positive) polish the best one; a quadratic objective (a nearly
+    straight curve over one sample, the usual case) is solved in one step.
+    Hand-written rather than a scipy spline because the interpolant must be the
+    ENO one (a global spline rings for samples around a pause) and vectorised over
+    all pairs (scipy's minimisers solve one problem a call). The logged row ``b``
+    stays where no point of the interpolant is nearer: a stationary stretch (a
+    pause) and a log of fewer than ``_NODES`` rows keep their integer rows, and
+    ``u`` never leaves the log.
+
+    Returns the positions and a mask of the *kinked* pairs: those whose position
+    lies in an interval where even the smoothest stencil's highest difference is
+    over `kink_factor` times the log's median (the log changes speed abruptly
+    between two samples, e.g. the start or end of a pause without noise); there a
+    sub-sample position is only O(h^2) accurate.
+    """
+    n = B.shape[0]
+    u_best = b.astype(np.float64)
+    kinked = np.zeros(b.size, dtype=bool)
+    if n < _NODES or a.size == 0:
+        return u_best, kinked
+    rough = _roughness(B)
+    S = A[a]
+    d_best = np.sum((B[b] - S) ** 2, axis=1)
+    grid = np.linspace(0.0, 1.0, 9)
+    # A stationary run (a pause of B) holding row b: its exit is as near as its entry, so
+    # the intervals beside both ends of the run are searched too.
+    step = np.linalg.norm(np.diff(B, axis=0), axis=1)
+    still = step <= 1e-9 * max(float(np.median(step)), np.finfo(float).tiny)
+    run_id = np.concatenate([[0], np.cumsum(~still)])  # rows joined by still steps share it
+    first = np.searchsorted(run_id, run_id[b], side="left")
+    last = np.searchsorted(run_id, run_id[b], side="right") - 1
+    for k in (b - 1, b, first - 1, last):  # [b - 1, b], [b, b + 1], and the run's sides
+        ok = (k >= 0) & (k <= n - 2)
+        k = np.clip(k, 0, n - 2)
+        start = _stencil_start(B, k, rough)
+        coef = _coefficients(B, start)
+        lo = (k - start).astype(np.float64)  # the interval in the stencil's coordinates
+        x = lo[:, None] + grid[None, :]  # (pairs, grid)
+        d = np.sum((_evaluate(coef, x) - S[:, None, :]) ** 2, axis=2)
+        x = x[np.arange(x.shape[0]), np.argmin(d, axis=1)]
+        for _ in range(4):
+            r = _evaluate(coef, x) - S
+            v = _evaluate(coef, x, 1)
+            grad = np.sum(r * v, axis=1)
+            curv = np.sum(v * v, axis=1) + np.sum(r * _evaluate(coef, x, 2), axis=1)
+            step = np.where(curv > 0, grad / np.where(curv > 0, curv, 1.0), 0.0)
+            x = np.clip(x - step, lo, lo + 1.0)
+        d = np.sum((_evaluate(coef, x) - S) ** 2, axis=1)
+        better = ok & (d < d_best)
+        u_best = np.where(better, start + x, u_best)
+        d_best = np.where(better, d, d_best)
+        kinked = np.where(better, rough[start] > kink_factor * np.median(rough), kinked)
+    return np.clip(u_best, 0.0, n - 1.0), kinked
+
+
 def pair_by_time(
     source_signal,
     target_signal,
@@ -117,6 +195,8 @@ def pair_by_time(
     one_to_one: bool = True,
     refine: bool = True,
     reach: int = 2,
+    interpolate: bool = True,
+    drop_kinks: bool = True,
     window: int | None = None,
     max_cells: int = _MAX_CELLS,
 ) -> Correspondences:
@@ -144,6 +224,38 @@ def pair_by_time(
         of the sparser one, and a pause aligns many samples to one; the
         mutual-best pairs are the ones within half a sample spacing of each
         other. False returns every cell of the warping path.
+    refine : bool, default=True
+        With `one_to_one`: pair each sample of the sparser log with the sample
+        of the denser log nearest to it in the signal among those the warping
+        path aligns within `reach` samples (one to one) instead of the
+        mutual-best path cells.
+    reach : int, default=2
+        Samples of slack around the warping path for `refine`.
+    interpolate : bool, default=True
+        Sub-sample alignment: each paired sample of the sparser log is matched
+        to a fractional row ``u`` of the denser log, the point nearest to it in
+        the signal of a local polynomial through the denser log's rows (a
+        quintic in the row index on 6 rows, ENO stencil: see
+        :func:`interpolate_rows`), within one row of the integer partner or
+        beside either end of a stationary run holding it. The result then
+        carries ``target_position`` and ``source_position`` (the sparser
+        side's is its row), and :meth:`Correspondences.take` reads every
+        column there. Two logs sampled at different instants hold no exact
+        pair: integer pairs stay up to half a sample apart, sub-sample ones
+        within the interpolation error, O(h^6) in the sample spacing on a
+        smooth task (noise-free 2-link logs of 1000 rows: ~1e-13 rad against
+        ~1e-3 for the rows; BENCHMARKS.md, "Correspondences", third round).
+        A pause (stationary rows) or a log of fewer than 6 rows keeps the
+        integer row, and ``u`` never leaves the log.
+    drop_kinks : bool, default=True
+        With `interpolate`: drop the pairs whose position falls where the
+        denser log changes speed abruptly *between* two samples (a noise-free
+        pause starting or ending mid-interval): no stencil is smooth there, so
+        the position is only O(h^2) accurate, and a handful of such pairs
+        ruin a GP fitted on otherwise exact pairs. Detected as an interval
+        whose smoothest stencil has a fifth difference over 1000x the log's
+        median (noise keeps that ratio far lower, so noisy logs drop none).
+        The number is ``info['kinked_pairs']``; False keeps them.
     window : int, optional
         Sakoe–Chiba band: aligned samples differ by at most this many indices
         (after dtaidistance's length correction). None: no band.
@@ -155,10 +267,10 @@ def pair_by_time(
     -------
     Correspondences
         ``method='time'``. ``confidence = exp(-d² / (2 σ²))`` with ``d`` the
-        scaled distance of the aligned samples and ``σ`` a robust scale of
+        scaled distance of the aligned (integer) samples and ``σ`` a robust scale of
         those distances (1.4826 x their median): 1 for a sample that agrees as
-        well as is typical, near 0 for one far worse. ``info``: ``dtw_distance``
-        and ``path_length``.
+        well as is typical, near 0 for one far worse. ``info``: ``dtw_distance``,
+        ``path_length``, ``low_memory`` and, with `interpolate`, ``kinked_pairs``.
 
     Notes
     -----
@@ -180,8 +292,13 @@ def pair_by_time(
     check_real(max_offset, "max_offset", low=0.0, high=0.95)
     check_int(window, "window", low=1, allow_none=True)
     check_int(reach, "reach", low=0)
-    if not isinstance(refine, bool | np.bool_):
-        raise TypeError(f"refine must be True or False; got {refine!r}")
+    for flag, name in (
+        (refine, "refine"),
+        (interpolate, "interpolate"),
+        (drop_kinks, "drop_kinks"),
+    ):
+        if not isinstance(flag, bool | np.bool_):
+            raise TypeError(f"{name} must be True or False; got {flag!r}")
     check_int(max_cells, "max_cells", low=1)
     Ss, Ts = _standardise_jointly(S, T)
     n_s, n_t = S.shape[0], T.shape[0]
@@ -221,6 +338,22 @@ def pair_by_time(
         i, j, d = i[keep], j[keep], d[keep]
     sigma = 1.4826 * float(np.median(d))
     confidence = np.exp(-0.5 * (d / sigma) ** 2) if sigma > 0 else np.ones_like(d)
+    positions: dict = {}
+    info_extra: dict = {}
+    if interpolate:
+        # The sparser log's samples anchor the pairs; the denser log is read between its
+        # rows, where the interpolant is the more accurate (smaller spacing).
+        if n_s <= n_t:
+            u, kinked = _subsample_positions(Ss, Ts, i, j, _KINK_FACTOR)
+            positions = {"source_position": i.astype(np.float64), "target_position": u}
+        else:
+            u, kinked = _subsample_positions(Ts, Ss, j, i, _KINK_FACTOR)
+            positions = {"source_position": u, "target_position": j.astype(np.float64)}
+        if drop_kinks and kinked.any():
+            keep = ~kinked
+            i, j, confidence = i[keep], j[keep], confidence[keep]
+            positions = {name: value[keep] for name, value in positions.items()}
+        info_extra["kinked_pairs"] = int(kinked.sum())
     return Correspondences(
         i,
         j,
@@ -228,5 +361,11 @@ def pair_by_time(
         n_s,
         n_t,
         "time",
-        {"dtw_distance": dtw_distance, "path_length": int(path.shape[0]), "low_memory": big},
+        {
+            "dtw_distance": dtw_distance,
+            "path_length": int(path.shape[0]),
+            "low_memory": big,
+            **info_extra,
+        },
+        **positions,
     )

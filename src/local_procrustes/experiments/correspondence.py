@@ -16,7 +16,9 @@ descriptions, or the vendor DH tables without that extra). Ways of pairing:
   run one smooth random joint-space motion, DTW on the joint angles; UR5 ->
   UR10: both track 70 % of a circle in their shared workspace (IK), DTW on the
   end-effector positions; each sample of the sparser log is then paired with
-  the nearest sample of the denser one near the DTW path (``time_refine``).
+  the nearest sample of the denser one near the DTW path (``time_refine``), and
+  matched to a fractional row of it (a local quintic; ``time_interpolate``): the
+  mappings are fitted on every column of the denser log interpolated there.
   The target log runs at a varying speed (±50 %), pauses twice (5 % of its
   time each), has 1.3x the samples, starts 10 % of the task later and the
   source log ends 10 % earlier. Held-out points: the task's own path (the map
@@ -73,6 +75,8 @@ from ..robots import arm_3dof, planar_2link, ur5, ur10
 from ._common import Claim, pyplot, save_figure, select, sub_seeds, to_float
 
 NAME = "correspondence"
+RUN_COST = 250
+"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 
 SUMMARY_COLUMNS = ("mapping_rmse", "mapping_rmse_x", "share_correct", "pair_seconds")
 
@@ -106,6 +110,9 @@ class Config:
     time_refine: bool = True
     """``refine`` of :func:`~local_procrustes.correspondence.pair_by_time` (False: the
     mutual-best cells of the DTW path)."""
+    time_interpolate: bool = True
+    """``interpolate`` of :func:`~local_procrustes.correspondence.pair_by_time`: fit on the
+    rows interpolated at the sub-sample positions (False: the logged rows)."""
     time_min_confidence: float = 0.0
     """Keep only the DTW pairs of at least this confidence (0: all mutual-best pairs)."""
 
@@ -271,7 +278,12 @@ def _case(setup, pairing, n, noise, config, arms, seed):
             slice(0, target.n_joints) if task.signal == "theta" else slice(target.n_joints, None)
         )
         t0 = time.perf_counter()
-        found = pair_by_time(Ls[:, cols_s], Lt[:, cols_t], refine=config.time_refine)
+        found = pair_by_time(
+            Ls[:, cols_s],
+            Lt[:, cols_t],
+            refine=config.time_refine,
+            interpolate=config.time_interpolate,
+        )
         seconds = time.perf_counter() - t0
         if config.time_min_confidence > 0:
             found = found.select(config.time_min_confidence)

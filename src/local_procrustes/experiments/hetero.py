@@ -77,6 +77,8 @@ from ._common import (
 )
 
 NAME = "hetero"
+RUN_COST = 15
+"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 PAIRS = ("toy", "ur10_ur5", "panda_ur5")
 MAPPINGS = ("pa", "lpa", "lpa_local", "lpa_full")
 """Mappings; ``lpa_full``: LPA without a shared space (rectangular local maps between the

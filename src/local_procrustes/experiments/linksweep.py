@@ -32,6 +32,8 @@ from ._common import (
 )
 
 NAME = "linksweep"
+RUN_COST = 180
+"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 _HALF_PI = math.pi / 2
 _PAPER_GRID = tuple(round(0.1 * i, 1) for i in range(1, 16))
 

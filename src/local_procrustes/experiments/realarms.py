@@ -45,6 +45,8 @@ from ..transfer import make_learner
 from ._common import Claim, mm, plot_curves, pyplot, save_figure, select, sub_seeds, to_float
 
 NAME = "realarms"
+RUN_COST = 360
+"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 
 METHODS = (
     "pa",

@@ -23,6 +23,8 @@ from ._common import Claim, curve, joint_space_rows, mean_of, mm, plot_curves, p
 from .twolink import _LABELS, _STYLES
 
 NAME = "threedof"
+RUN_COST = 220
+"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 _HALF_PI = math.pi / 2
 
 

@@ -30,6 +30,8 @@ from ..robots import arm_3dof
 from ._common import Claim, joint_rows, mapping_for, mean_of, mm, pyplot, save_figure, sub_seeds
 
 NAME = "trajectory"
+RUN_COST = 3
+"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 _HALF_PI = math.pi / 2
 
 

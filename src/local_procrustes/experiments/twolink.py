@@ -36,6 +36,8 @@ from ._common import (
 )
 
 NAME = "twolink"
+RUN_COST = 7
+"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 _HALF_PI = math.pi / 2
 
 

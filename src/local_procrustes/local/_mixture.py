@@ -7,11 +7,17 @@ matrix (``q = d(d+1)/2 + d + 1``), in EM and at prediction alike.
 loop, initialisation, convergence test and fitted attributes, and replaces
 its E and M steps by such products, because the stock steps loop over the
 components in Python, which dominates the fit at K ~ 350 (about 20 s on the
-3-DoF arm).
+3-DoF arm). Within EM the E step runs over row blocks (:func:`e_step`): each
+block's product is normalised and reduced to the sums of the M step while it
+is in cache, and ``_e_step`` hands those sums, not the (n, K)
+log-responsibilities, to ``_m_step``: the numbers of the dense steps for the
+same log-densities (:func:`._kernels.responsibility_moments`), up to the
+rounding of a block's product against the whole one's (BLAS may sum a
+block's q terms in another order; bit-identical on the bench set-ups).
 
 This module is the only code of the package that touches scikit-learn's
 private `GaussianMixture` methods (``_estimate_weighted_log_prob``,
-``_estimate_log_prob``, ``_estimate_log_prob_resp``, ``_m_step``). Their
+``_estimate_log_prob``, ``_estimate_log_prob_resp``, ``_e_step``, ``_m_step``). Their
 signatures are not part of scikit-learn's public API and change between
 minor releases (1.6 added the ``xp`` argument), so ``pyproject.toml`` bounds
 scikit-learn to the minor versions on which ``tests/local/test_mixture.py``
@@ -29,12 +35,25 @@ import numpy as np
 from scipy import sparse
 from sklearn.mixture import GaussianMixture
 
-from ._kernels import log_normaliser, normalise_log_rows, sparse_exp
+from ._kernels import (
+    log_normaliser,
+    normalise_log_rows,
+    responsibility_moments,
+    sparse_exp,
+)
+from ._kernels import quadratic_features as _quadratic_features
 
 # Working memory of one prediction block (bytes): the block's rows times the
 # per-row scratch of all K components. A million queries with K ~ 350 thus
 # run in blocks of ~1000 rows and never hold more than this plus the output.
 BLOCK_BYTES = 32 * 2**20
+
+# Bytes of one E-step block's (rows, K) log-densities: small enough to stay in
+# the L2 cache (2 MB a core here) between the product that writes them and the
+# kernel that reads them (560 rows at K = 351). Measured on the 3-DoF fit
+# (N = 10 000, same process): 0.93 s with 512-row blocks, 1.05 s with the whole
+# (n, K) product at once.
+E_STEP_BLOCK_BYTES = 3 * 2**19
 
 SUPPORT_GRID = np.linspace(0.0, 1.0, 101)
 """Levels at which the training points' own log-likelihoods are kept (``support_quantiles_``)."""
@@ -79,13 +98,26 @@ def gaussian_parameters(
     means : ndarray of shape (K, d)
     covariances : ndarray of shape (K, d, d)
     """
-    d = Z.shape[1]
     center = Z.mean(axis=0)
     Y = Z - center
+    iu, ju = np.triu_indices(Z.shape[1])
+    nk = np.asarray(resp.sum(axis=0)).ravel()
+    return parameters_from_sums(center, nk, resp.T @ Y, resp.T @ (Y[:, iu] * Y[:, ju]), reg_covar)
+
+
+def parameters_from_sums(
+    center: np.ndarray, nk: np.ndarray, first: np.ndarray, second: np.ndarray, reg_covar: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`gaussian_parameters` from the sums ``Σ r``, ``Σ r y`` and ``Σ r y_iu y_ju``.
+
+    `first` (K, d) and `second` (K, d(d+1)/2) are taken over the rows
+    ``y = z − center``, the pairs in ``np.triu_indices(d)`` order.
+    """
+    d = center.size
     iu, ju = np.triu_indices(d)
-    nk = np.asarray(resp.sum(axis=0)).ravel() + 10 * np.finfo(np.float64).eps
-    means = (resp.T @ Y) / nk[:, None]
-    second = (resp.T @ (Y[:, iu] * Y[:, ju])) / nk[:, None]
+    nk = nk + 10 * np.finfo(np.float64).eps
+    means = first / nk[:, None]
+    second = second / nk[:, None]
     covariances = np.empty((nk.size, d, d))
     covariances[:, iu, ju] = second
     covariances[:, ju, iu] = second
@@ -152,20 +184,80 @@ def density_of(gmm: GaussianMixture) -> Density:
     return density(gmm.weights_, gmm.means_, gmm.precisions_cholesky_)
 
 
+def quadratic_features(Z: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """Rows ``[y_iu y_ju, y, 1]`` of ``y = z − center`` (the pairs ``np.triu_indices(d)``)."""
+    iu, ju = np.triu_indices(Z.shape[1])
+    Z = np.ascontiguousarray(Z, dtype=np.float64)
+    return _quadratic_features(Z, np.asarray(center, dtype=np.float64), iu, ju)
+
+
 def log_weighted_densities(Z: np.ndarray, dens: Density) -> np.ndarray:
     """``log π_k N(z | μ_k, Σ_k)`` for all rows and components, shape (n, K).
 
     One product of the rows' quadratic features with the coefficients of all
     K components: about ``K d²`` flops a row and no (n, K, d) scratch.
     """
+    return quadratic_features(Z, dens.center) @ dens.Q
+
+
+class EStep(NamedTuple):
+    """What one E step hands to the M step: the row terms of eq. 6 and the sums of the M step.
+
+    Stands in for the (n, K) log-responsibilities that scikit-learn's EM loop
+    passes from ``_e_step`` to ``_m_step``; ``argmax`` is what its
+    ``fit_predict`` takes of them.
+    """
+
+    log_norm: np.ndarray  # (n,) log-likelihood of every row (eq. 6)
+    labels: np.ndarray  # (n,) argmax of every row's log-responsibilities
+    center: np.ndarray  # (d,) the rows' mean, origin of the sums below
+    nk: np.ndarray  # (K,) Σ_n r_nk
+    first: np.ndarray  # (K, d) Σ_n r_nk y_n
+    second: np.ndarray  # (K, d(d+1)/2) Σ_n r_nk y_n,iu y_n,ju
+
+    def argmax(self, axis=None, out=None, keepdims=False):
+        # np.argmax(step, axis=1) lands here (NumPy defers to an ``argmax`` method).
+        if axis not in (1, -1) or out is not None or keepdims:
+            raise ValueError("an EStep has only its rows' argmax (axis=1)")
+        return self.labels
+
+
+def e_step(Z: np.ndarray, dens: Density, block_rows: int | None = None) -> EStep:
+    """The E step on `Z` and the sums of the M step, row block by row block.
+
+    Each block's log-densities (:func:`log_weighted_densities`) are normalised
+    and turned into the M step's sums while they are in cache
+    (:func:`._kernels.responsibility_moments`); no (n, K) array is formed.
+    """
     n, d = Z.shape
-    Y = Z - dens.center
+    K = dens.Q.shape[1]
+    if block_rows is None:
+        block_rows = max(1, E_STEP_BLOCK_BYTES // (8 * K))
+    F = quadratic_features(Z, dens.center)
+    center = Z.mean(axis=0)
+    Y = Z - center
     iu, ju = np.triu_indices(d)
-    F = np.empty((n, iu.size + d + 1))
-    np.multiply(Y[:, iu], Y[:, ju], out=F[:, : iu.size])
-    F[:, iu.size : -1] = Y
-    F[:, -1] = 1.0
-    return F @ dens.Q
+    log_norm = np.empty(n)
+    labels = np.empty(n, dtype=np.intp)
+    nk = np.zeros(K)
+    first = np.zeros((K, d))
+    second = np.zeros((K, iu.size))
+    scratch = np.empty((min(n, block_rows), K))
+    for start in range(0, n, block_rows):
+        stop = min(start + block_rows, n)
+        log_p = np.matmul(F[start:stop], dens.Q, out=scratch[: stop - start])
+        responsibility_moments(
+            log_p,
+            Y[start:stop],
+            iu,
+            ju,
+            log_norm[start:stop],
+            labels[start:stop],
+            nk,
+            first,
+            second,
+        )
+    return EStep(log_norm, labels, center, nk, first, second)
 
 
 def mean_log_likelihood(Z: np.ndarray, mixture: Mixture) -> float:
@@ -200,7 +292,10 @@ class VectorisedGaussianMixture(GaussianMixture):
     """scikit-learn's `GaussianMixture` (full covariances) with vectorised E and M steps.
 
     The E step is :func:`log_weighted_densities`, the M step
-    :func:`gaussian_parameters`; everything else is scikit-learn's.
+    :func:`gaussian_parameters`; within EM both run fused, block by block
+    (:func:`e_step`, :func:`parameters_from_sums`). Everything else (the
+    loop, initialisation, convergence test, fitted attributes) is
+    scikit-learn's.
     """
 
     def _estimate_weighted_log_prob(self, X, xp=None):
@@ -215,9 +310,21 @@ class VectorisedGaussianMixture(GaussianMixture):
         log_norm = normalise_log_rows(log_p)
         return log_norm, log_p
 
+    def _e_step(self, X, xp=None):
+        # scikit-learn's loop passes this step's second value only to _m_step and
+        # takes its argmax once at the end; the EStep carries the M step's sums
+        # instead of the (n, K) log-responsibilities.
+        step = e_step(X, density_of(self))
+        return np.mean(step.log_norm), step
+
     def _m_step(self, X, log_resp, xp=None):
-        resp = sparse.csr_array(sparse_exp(log_resp), shape=log_resp.shape)
-        nk, self.means_, self.covariances_ = gaussian_parameters(X, resp, self.reg_covar)
+        if isinstance(log_resp, EStep):
+            step = log_resp
+            sums = (step.center, step.nk, step.first, step.second)
+            nk, self.means_, self.covariances_ = parameters_from_sums(*sums, self.reg_covar)
+        else:  # dense log-responsibilities (scikit-learn's own calls)
+            resp = sparse.csr_array(sparse_exp(log_resp), shape=log_resp.shape)
+            nk, self.means_, self.covariances_ = gaussian_parameters(X, resp, self.reg_covar)
         self.weights_ = nk / nk.sum()
         self.precisions_cholesky_ = precisions_cholesky(self.covariances_)
 

@@ -21,7 +21,7 @@ from scipy import linalg
 from sklearn.cluster import KMeans
 
 from .._linalg import procrustes_from_moments
-from ._kernels import lloyd_two_means
+from ._kernels import lloyd_two_means, lstsq_residual_sum_sq
 from ._mixture import Mixture, mean_log_likelihood, mixture_from_labels
 
 CLUSTER_ERRORS = ("rmse", "paper")
@@ -33,14 +33,19 @@ def cluster_error(Zs: np.ndarray, Zt: np.ndarray, kind: str) -> float:
     ``'rmse'`` is ``sqrt(Σ_n ||ẑ_n − z_n||² / N_k)``; ``'paper'`` is eq. 8 as
     printed, ``sqrt(Σ_n ||ẑ_n − z_n||²) / N_k``, i.e. the RMSE over ``sqrt(N_k)``.
     The residual ``ẑ_n − z_n`` of a Procrustes map is that of affine least
-    squares (see :class:`~local_procrustes.Procrustes`), which one small
-    ``lstsq`` gives at a tenth of the cost of whitening both sides.
+    squares (see :class:`~local_procrustes.Procrustes`): a compiled
+    Householder QR (:func:`._kernels.lstsq_residual_sum_sq`; LAPACK's
+    ``lstsq`` for clusters of at most ``2 d`` rows), equal to ``lstsq``'s to
+    rounding and ~4x cheaper a call (Algorithm 2 makes thousands).
     """
-    S = Zs - Zs.mean(axis=0)
-    T = Zt - Zt.mean(axis=0)
-    coef = np.linalg.lstsq(S, T, rcond=None)[0]
-    residual = T - S @ coef
-    sum_sq = float(np.einsum("ij,ij->", residual, residual))
+    if Zs.shape[0] > 2 * Zs.shape[1]:
+        sum_sq = float(lstsq_residual_sum_sq(Zs, Zt))
+    else:  # too few rows for a well-posed QR: LAPACK's rank-revealing lstsq
+        S = Zs - Zs.mean(axis=0)
+        T = Zt - Zt.mean(axis=0)
+        coef = np.linalg.lstsq(S, T, rcond=None)[0]
+        residual = T - S @ coef
+        sum_sq = float(np.einsum("ij,ij->", residual, residual))
     n = Zs.shape[0]
     if kind == "paper":
         return math.sqrt(sum_sq) / n

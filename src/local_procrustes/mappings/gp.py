@@ -38,12 +38,12 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy import linalg, optimize
-from scipy.linalg import lapack
 from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.cluster import KMeans
 from sklearn.utils.validation import check_is_fitted
 
+from .._gp import ard_negative_log_likelihood
 from .._serialization import SerializableMixin
 from .._threads import limit_threads
 from .._validation import (
@@ -120,10 +120,9 @@ def fit_hyperparameters(S: np.ndarray, Y: np.ndarray, maxiter: int = 200) -> tup
     shared by the columns of `Y` (their log-likelihoods add, as in
     scikit-learn's `GaussianProcessRegressor` with a multi-column target). The
     negative log marginal likelihood and its analytic gradient in the log
-    parameters (Rasmussen & Williams 2006, eq. 5.9) go to L-BFGS-B from
-    ``a = 1, l = 1, σ² = 1e-4`` (inputs and targets standardised). Written
-    here rather than through scikit-learn because its gradient builds an
-    (n, n, d) tensor and is several times slower at n ~ 600.
+    parameters (Rasmussen & Williams 2006, eq. 5.9;
+    :func:`local_procrustes._gp.ard_negative_log_likelihood`) go to L-BFGS-B from
+    ``a = 1, l = 1, σ² = 1e-4`` (inputs and targets standardised).
 
     Returns
     -------
@@ -131,29 +130,10 @@ def fit_hyperparameters(S: np.ndarray, Y: np.ndarray, maxiter: int = 200) -> tup
     length_scales : ndarray of shape (d,)
     noise : float
     """
-    n, d = S.shape
-    n_out = Y.shape[1]
-    diffs = np.stack([(S[:, i, None] - S[None, :, i]) ** 2 for i in range(d)])
+    d = S.shape[1]
 
     def objective(theta):
-        amp, ls, noise = np.exp(theta[0]), np.exp(theta[1 : 1 + d]), np.exp(theta[-1])
-        Kf = amp * np.exp(-0.5 * np.tensordot(1.0 / ls**2, diffs, axes=1))
-        K = Kf.copy()
-        K[np.diag_indices(n)] += noise + _JITTER * amp
-        L, info = lapack.dpotrf(K, lower=1)
-        if info != 0:
-            return 1e300, np.zeros_like(theta)
-        alpha = lapack.dpotrs(L, Y, lower=1)[0]
-        value = 0.5 * np.sum(Y * alpha) + n_out * np.sum(np.log(np.diag(L)))
-        inv = lapack.dpotri(L, lower=1)[0]
-        inv = np.tril(inv) + np.tril(inv, -1).T
-        W = n_out * inv - alpha @ alpha.T
-        M = W * Kf
-        grad = np.empty_like(theta)
-        grad[0] = 0.5 * np.sum(M)
-        grad[1 : 1 + d] = 0.5 * np.tensordot(diffs, M, axes=([1, 2], [0, 1])) / ls**2
-        grad[-1] = 0.5 * noise * np.trace(W)
-        return value, grad
+        return ard_negative_log_likelihood(theta, S, Y, relative_jitter=_JITTER)
 
     theta0 = np.concatenate([[0.0], np.zeros(d), [math.log(1e-4)]])
     bounds = [_LOG_BOUNDS_AMPLITUDE] + [_LOG_BOUNDS_LENGTH] * d + [_LOG_BOUNDS_NOISE]

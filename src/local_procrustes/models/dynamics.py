@@ -19,17 +19,14 @@ All take inputs ``X = [q, qd, qdd]`` of shape (n, 3 * n_joints) and torques
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 from scipy.optimize import minimize
 from sklearn.base import BaseEstimator, RegressorMixin, clone
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel
 from sklearn.utils.validation import check_is_fitted
 
+from .._gp import ard_negative_log_likelihood
 from .._validation import (
     as_2d_float,
     check_int,
@@ -53,18 +50,50 @@ def _weights(sample_weight, n: int) -> np.ndarray:
     return w
 
 
-def _optimiser(max_iter: int, iterations: list):
-    """L-BFGS-B on the log-marginal likelihood with an iteration cap (sklearn's has none);
-    the iterations of every start are appended to `iterations`."""
+_LOG_BOUNDS = {"amplitude": (1e-3, 1e3), "length": (1e-2, 1e3), "noise": (1e-8, 1.0)}
+_GPR_ALPHA = 1e-10
+"""The jitter scikit-learn's `GaussianProcessRegressor` adds to the diagonal (its ``alpha``)."""
 
-    def run(objective, x0, bounds):
+
+def _objective(theta: np.ndarray, X: np.ndarray, y: np.ndarray):
+    # scikit-learn's -log marginal likelihood of c * RBF(l) + white (its alpha, its constant).
+    return ard_negative_log_likelihood(theta, X, y, jitter=_GPR_ALPHA, constant=True)
+
+
+def _fit_kernel(
+    X: np.ndarray, y: np.ndarray, noise: float, max_iter: int, n_restarts: int, seed: int
+) -> tuple[np.ndarray, int]:
+    """Log-hyperparameters ``[log c, log l, log σ²]`` of one output by maximum likelihood.
+
+    L-BFGS-B from ``c = 1, l = 1, σ² = noise`` within the bounds of
+    :data:`_LOG_BOUNDS`, capped at `max_iter` iterations a start, plus
+    `n_restarts` starts drawn uniformly in the log bounds from
+    ``RandomState(seed)``: the protocol of scikit-learn's
+    `GaussianProcessRegressor` with this kernel. Returns the best start's
+    parameters and the most iterations a start took.
+    """
+    d = X.shape[1]
+    bounds = np.log(
+        [_LOG_BOUNDS["amplitude"]] + [_LOG_BOUNDS["length"]] * d + [_LOG_BOUNDS["noise"]]
+    )
+    starts = [np.log(np.r_[1.0, np.ones(d), noise])]
+    rng = np.random.RandomState(seed)
+    starts += [rng.uniform(bounds[:, 0], bounds[:, 1]) for _ in range(n_restarts)]
+    best, best_value, most = None, np.inf, 0
+    for start in starts:
         res = minimize(
-            objective, x0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": max_iter}
+            _objective,
+            start,
+            args=(X, y),
+            jac=True,
+            method="L-BFGS-B",
+            bounds=bounds,
+            options={"maxiter": max_iter},
         )
-        iterations.append(int(res.nit))
-        return res.x, res.fun
-
-    return run
+        most = max(most, int(res.nit))
+        if best is None or res.fun < best_value:
+            best, best_value = res.x, float(res.fun)
+    return best, most
 
 
 def _check_xy(X, y, estimator: str):
@@ -177,25 +206,25 @@ class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
         d = X.shape[1]
         self.kernels_, self.noise_, alphas, iterations = [], [], [], []
         for j in range(self.n_outputs_):
-            kernel = ConstantKernel(1.0, (1e-3, 1e3)) * RBF(np.ones(d), (1e-2, 1e3)) + WhiteKernel(
-                self.noise, (1e-8, 1.0)
+            theta, n_iter = _fit_kernel(
+                Xs[opt],
+                Ys[opt, j],
+                self.noise,
+                self.max_iter,
+                self.n_restarts,
+                int(rng.integers(2**31)),
             )
-            gp = GaussianProcessRegressor(
-                kernel=kernel,
-                optimizer=_optimiser(self.max_iter, iterations),
-                n_restarts_optimizer=self.n_restarts,
-                random_state=int(rng.integers(2**31)),
-            )
-            with warnings.catch_warnings():
-                # Length scales at their bounds mean "irrelevant input": expected, not a fault.
-                warnings.simplefilter("ignore", ConvergenceWarning)
-                gp.fit(Xs[opt], Ys[opt, j])
-            signal, white = gp.kernel_.k1, gp.kernel_.k2
+            iterations.append(n_iter)
+            signal = (
+                ConstantKernel(1.0, _LOG_BOUNDS["amplitude"])
+                * RBF(np.ones(d), _LOG_BOUNDS["length"])
+            ).clone_with_theta(theta[:-1])
+            noise = float(np.exp(theta[-1]))
             K = signal(Xs[active])
-            K[np.diag_indices_from(K)] += white.noise_level / w[active] + 1e-10
+            K[np.diag_indices_from(K)] += noise / w[active] + 1e-10
             alphas.append(cho_solve(cho_factor(K, lower=True), Ys[active, j]))
             self.kernels_.append(signal)
-            self.noise_.append(white.noise_level)
+            self.noise_.append(noise)
         self.noise_ = np.array(self.noise_)
         self.n_iter_ = max(iterations, default=0)
         self.X_active_ = Xs[active]

@@ -27,7 +27,16 @@ variants (b) and (c), built on the library's LPA), :mod:`.run` (one run) and
 :mod:`.summary` (tables, figures and claims from saved rows).
 """
 
-from .config import ARMS, MAPPING_NAMES, MODEL_METHODS, NAME, SCALES, Config, arm_pair
+from .config import (
+    ARMS,
+    MAPPING_NAMES,
+    MODEL_METHODS,
+    NAME,
+    RUN_COST,
+    SCALES,
+    Config,
+    arm_pair,
+)
 from .estimators import LEARNERS, MAPPINGS, GMRRegressor, make_learner, make_mapping
 from .run import run
 from .summary import (
@@ -49,6 +58,7 @@ __all__ = [
     "MAPPING_NAMES",
     "MODEL_METHODS",
     "NAME",
+    "RUN_COST",
     "SCALES",
     "Config",
     "GMRRegressor",

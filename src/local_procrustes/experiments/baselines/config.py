@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 NAME = "baselines"
+RUN_COST = 280
+"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 ARMS = ("2link", "3dof", "6dof")
 MAPPING_NAMES = (
     "pa",
