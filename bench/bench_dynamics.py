@@ -156,7 +156,7 @@ def main() -> None:
             if v is not None
         }
         config = config_for("dynamics", args.scale, overrides)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         result = run_experiment(
             "dynamics",
             config,
@@ -165,13 +165,13 @@ def main() -> None:
             jobs=args.jobs,
             progress=False,
         )
-        elapsed = time.perf_counter() - start
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
         path = Path(args.out) / f"results_{args.scale}.csv"
         path.parent.mkdir(parents=True, exist_ok=True)
         write_results_csv(result.rows, path)
         print(
-            f"# Study, scale {args.scale}, {config.n_runs} run(s), {elapsed:.0f} s "
-            f"({args.jobs} job(s))\n"
+            f"# Study, scale {args.scale}, {config.n_runs} run(s), {elapsed:.0f} s wall, "
+            f"{cpu:.0f} s CPU of this process ({args.jobs} job(s))\n"
         )
         tables(read_results_csv(path))
 

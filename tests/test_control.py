@@ -62,3 +62,16 @@ def test_gains_and_errors(arm):
         simulate_tracking(arm, ref, _true(arm), mode="bang-bang")
     with pytest.raises(ValueError, match="predicts 5 torques"):
         simulate_tracking(arm, ref, lambda X: np.zeros((len(X), 5)))
+
+
+def test_an_unstable_model_is_a_result_not_an_error(arm):
+    # A learner far outside its data can command torques the integrator cannot follow: the
+    # run reports where the state stopped being finite and infinite errors, and raises nothing.
+    ref = _reference(arm, 100.0)
+    wild = simulate_tracking(arm, ref, lambda X: np.full((len(X), 6), 1e300))
+    assert 0 < wild.diverged_at < len(ref.t)
+    assert wild.joint_rmse == wild.task_rmse == wild.joint_max == np.inf
+    assert np.isnan(wild.q[wild.diverged_at :]).all() and np.isfinite(wild.q[0]).all()
+    nan = simulate_tracking(arm, ref, lambda X: np.full((len(X), 6), np.nan), mode="feedforward")
+    assert nan.diverged_at == 0 and nan.joint_rmse == np.inf
+    assert simulate_tracking(arm, ref, _true(arm)).diverged_at == -1

@@ -44,6 +44,9 @@ class TrackingResult(NamedTuple):
     """RMS over time of the tip's position error (m)."""
     joint_max: float
     """Largest absolute joint error (rad)."""
+    diverged_at: int = -1
+    """First sample whose state is not finite (the model drove the arm unstable; the
+    errors are then ``inf`` and the states from there on NaN), -1 if none."""
 
 
 def default_gains(arm: ArmDynamics, bandwidth_hz: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
@@ -91,7 +94,11 @@ def simulate_tracking(
     Returns
     -------
     TrackingResult
-        The arm starts on the reference (``q_r(0), qd_r(0)``).
+        The arm starts on the reference (``q_r(0), qd_r(0)``). A model whose
+        torques drive the simulation to non-finite states (a learner far
+        outside its data can predict torques the integrator cannot follow) is
+        a result, not an error: ``diverged_at`` says where, and the errors
+        are ``inf``.
     """
     check_choice(mode, "mode", ("feedforward", "computed_torque"))
     check_int(substeps, "substeps", low=1)
@@ -112,6 +119,8 @@ def simulate_tracking(
     Q, V, U = np.empty((T, n)), np.empty((T, n)), np.empty((T, n))
     q, qd = Q_r[0].copy(), V_r[0].copy()
     ff = _predict(model, np.hstack([Q_r, V_r, A_r]), n) if mode == "feedforward" else None
+    Q[:], V[:], U[:] = np.nan, np.nan, np.nan  # what a diverged run never reaches stays NaN
+    diverged_at = -1
     for i in range(T):
         Q[i], V[i] = q, qd
         e, ed = Q_r[i] - q, V_r[i] - qd
@@ -120,10 +129,19 @@ def simulate_tracking(
         else:
             tau = _predict(model, np.concatenate([q, qd, A_r[i] + Kp * e + Kd * ed])[None], n)[0]
         U[i] = tau
-        for _ in range(substeps):
-            qdd = arm.step_acceleration(q, qd, tau)
-            qd = qd + h * qdd
-            q = q + h * qd
+        if not np.isfinite(tau).all():
+            diverged_at = i
+            break
+        with np.errstate(over="ignore", invalid="ignore"):
+            for _ in range(substeps):
+                qdd = arm.step_acceleration(q, qd, tau)
+                qd = qd + h * qdd
+                q = q + h * qd
+        if i + 1 < T and not (np.isfinite(q).all() and np.isfinite(qd).all()):
+            diverged_at = i + 1
+            break
+    if diverged_at >= 0:
+        return TrackingResult(Q, V, U, math.inf, math.inf, math.inf, diverged_at)
     err = Q - Q_r
     x_err = arm.tip_position(Q) - arm.tip_position(Q_r)
     return TrackingResult(

@@ -155,9 +155,9 @@ def _speed(g, tau, h, mean, scale):
 
 def _rounding(scale_rows):
     # Evaluating the stencil's polynomial: at most eps x sum_p |x^p| |V^-1|_p x max|value|.
-    from local_procrustes.correspondence._result import _NODES, _VANDERMONDE_INV
+    from local_procrustes.correspondence._interpolation import _VANDERMONDE_INV, NODES
 
-    x = np.linspace(0, _NODES - 1, 200)[:, None] ** np.arange(_NODES)
+    x = np.linspace(0, NODES - 1, 200)[:, None] ** np.arange(NODES)
     lebesgue = float((np.abs(x) @ np.abs(_VANDERMONDE_INV)).sum(axis=1).max())
     return 8 * np.finfo(float).eps * lebesgue * scale_rows
 

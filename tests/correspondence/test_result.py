@@ -1,40 +1,9 @@
-"""Correspondences and interpolate_rows: positions, the local interpolant, the table layout."""
+"""Correspondences: positions kept and checked, rows taken, the table layout."""
 
 import numpy as np
 import pytest
 
-from local_procrustes.correspondence import Correspondences, interpolate_rows
-
-
-def test_polynomials_up_to_degree_five_are_reproduced():
-    # A polynomial through 6 rows reproduces any quintic in the row index exactly, so the
-    # error is rounding only (values up to ~1e3 here: 1e-9 is ~1e4 ulps of margin).
-    rows = np.arange(30.0)
-    X = np.column_stack([rows**5 / 2e4 - rows**2, 3 * rows - 7, np.full(30, 2.5)])
-    u = np.linspace(0.0, 29.0, 301)
-    want = np.column_stack([u**5 / 2e4 - u**2, 3 * u - 7, np.full(u.size, 2.5)])
-    np.testing.assert_allclose(interpolate_rows(X, u), want, rtol=0, atol=1e-9)
-    # Whole positions are the logged rows bit for bit.
-    np.testing.assert_array_equal(interpolate_rows(X, [0, 7, 29]), X[[0, 7, 29]])
-
-
-def test_stencil_stays_on_the_smooth_side_of_a_kink():
-    # A ramp that stops (a pause): every interval has a stencil lying on one piece, so the
-    # linear ramp and the flat pause are both reproduced exactly; a centred stencil across
-    # the kink would be off by O(1) x the ramp's step there.
-    rows = np.arange(40.0)
-    ramp = np.minimum(rows, 20.0)[:, None]
-    u = np.linspace(0.0, 39.0, 391)
-    np.testing.assert_allclose(interpolate_rows(ramp, u)[:, 0], np.minimum(u, 20.0), atol=1e-10)
-
-
-def test_short_logs_are_interpolated_linearly_and_bad_positions_rejected():
-    X = np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 7.0]])
-    np.testing.assert_allclose(interpolate_rows(X, [0.5, 1.25]), [[1.0, 2.0], [2.5, 4.0]])
-    np.testing.assert_array_equal(interpolate_rows(X[:1], [0.0]), X[:1])
-    for bad in ([-0.1], [2.01], [np.nan]):
-        with pytest.raises(ValueError, match="within the 3 rows"):
-            interpolate_rows(X, bad)
+from local_procrustes.correspondence import Correspondences
 
 
 def _pairs(**positions):

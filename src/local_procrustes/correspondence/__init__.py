@@ -18,7 +18,8 @@ also carry fractional row positions (sub-sample alignment), read by
 :func:`interpolate_rows`.
 """
 
-from ._result import Correspondences, interpolate_rows
+from ._interpolation import interpolate_rows
+from ._result import Correspondences
 from .by_time import pair_by_time
 from .task_space import pair_by_task_space
 from .unpaired import pair_unpaired

@@ -29,14 +29,8 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import as_2d_float, check_int, check_real
-from ._result import (
-    _NODES,
-    Correspondences,
-    _coefficients,
-    _evaluate,
-    _roughness,
-    _stencil_start,
-)
+from ._interpolation import NODES, coefficients, evaluate, roughness, stencil_start
+from ._result import Correspondences
 
 __all__ = ["pair_by_time"]
 
@@ -138,7 +132,7 @@ def _subsample_positions(
     ENO one (a global spline rings for samples around a pause) and vectorised over
     all pairs (scipy's minimisers solve one problem a call). The logged row ``b``
     stays where no point of the interpolant is nearer: a stationary stretch (a
-    pause) and a log of fewer than ``_NODES`` rows keep their integer rows, and
+    pause) and a log of fewer than ``NODES`` rows keep their integer rows, and
     ``u`` never leaves the log.
 
     Returns the positions and a mask of the *kinked* pairs: those whose position
@@ -150,9 +144,9 @@ def _subsample_positions(
     n = B.shape[0]
     u_best = b.astype(np.float64)
     kinked = np.zeros(b.size, dtype=bool)
-    if n < _NODES or a.size == 0:
+    if n < NODES or a.size == 0:
         return u_best, kinked
-    rough = _roughness(B)
+    rough = roughness(B)
     S = A[a]
     d_best = np.sum((B[b] - S) ** 2, axis=1)
     grid = np.linspace(0.0, 1.0, 9)
@@ -166,20 +160,20 @@ def _subsample_positions(
     for k in (b - 1, b, first - 1, last):  # [b - 1, b], [b, b + 1], and the run's sides
         ok = (k >= 0) & (k <= n - 2)
         k = np.clip(k, 0, n - 2)
-        start = _stencil_start(B, k, rough)
-        coef = _coefficients(B, start)
+        start = stencil_start(B, k, rough)
+        coef = coefficients(B, start)
         lo = (k - start).astype(np.float64)  # the interval in the stencil's coordinates
         x = lo[:, None] + grid[None, :]  # (pairs, grid)
-        d = np.sum((_evaluate(coef, x) - S[:, None, :]) ** 2, axis=2)
+        d = np.sum((evaluate(coef, x) - S[:, None, :]) ** 2, axis=2)
         x = x[np.arange(x.shape[0]), np.argmin(d, axis=1)]
         for _ in range(4):
-            r = _evaluate(coef, x) - S
-            v = _evaluate(coef, x, 1)
+            r = evaluate(coef, x) - S
+            v = evaluate(coef, x, 1)
             grad = np.sum(r * v, axis=1)
-            curv = np.sum(v * v, axis=1) + np.sum(r * _evaluate(coef, x, 2), axis=1)
+            curv = np.sum(v * v, axis=1) + np.sum(r * evaluate(coef, x, 2), axis=1)
             step = np.where(curv > 0, grad / np.where(curv > 0, curv, 1.0), 0.0)
             x = np.clip(x - step, lo, lo + 1.0)
-        d = np.sum((_evaluate(coef, x) - S) ** 2, axis=1)
+        d = np.sum((evaluate(coef, x) - S) ** 2, axis=1)
         better = ok & (d < d_best)
         u_best = np.where(better, start + x, u_best)
         d_best = np.where(better, d, d_best)

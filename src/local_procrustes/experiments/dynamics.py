@@ -396,6 +396,7 @@ def _tracking_rows(pair, config, target, reference, nominal, models) -> list[dic
                 "joint_rmse": res.joint_rmse,
                 "task_rmse": res.task_rmse,
                 "joint_max": res.joint_max,
+                "diverged_at": res.diverged_at,
             }
         )
     return rows
@@ -477,7 +478,9 @@ def figures(rows: list[dict], arts, out_dir: Path) -> list[Path]:
         for ax, pair in zip(axes[0], pairs, strict=True):
             sub = select(track, pair=pair)
             names = [r["method"] for r in sub]
-            ax.barh(names, [to_float(r["joint_rmse"]) for r in sub])
+            # A diverged run (inf) draws no bar; its name stays on the axis.
+            widths = [to_float(r["joint_rmse"]) for r in sub]
+            ax.barh(names, [w if math.isfinite(w) else math.nan for w in widths])
             ax.set(xscale="log", xlabel="joint tracking RMSE (rad)", title=pair)
             ax.tick_params(axis="y", labelsize=6)
         paths.append(save_figure(fig, out_dir, "dynamics_tracking"))
@@ -601,6 +604,11 @@ def claims(rows: list[dict], arts=None) -> list[Claim]:
                 if none:
                     best_none = min(none, key=none.get)
                     measured += f"; best without transfer {best_none}: {none[best_none]:.3g} rad"
+                diverged = sorted(
+                    {r["method"] for r in track if to_float(r.get("diverged_at", -1)) >= 0}
+                )
+                if diverged:
+                    measured += f"; unstable (diverged) with {', '.join(diverged)}"
                 out.append(
                     Claim(
                         f"{pair}: closed-loop tracking RMSE with the transferred model "
