@@ -39,3 +39,28 @@ def test_dynamics_tiny_end_to_end(tmp_path):
     claims = module.claims(saved)
     assert any("nominal" in c.claim for c in claims)
     assert any("tracking" in c.claim for c in claims)
+
+
+def test_a_reference_even_the_exact_model_cannot_follow_is_skipped(monkeypatch):
+    # IK of a fine path can jump at a near-singular posture; then the exact model diverges
+    # too, the path tests no model, and the next held-out path is taken (or none at all).
+    from dataclasses import replace
+
+    from local_procrustes.control import TrackingResult
+    from local_procrustes.experiments import dynamics
+
+    config = replace(config_for("dynamics", "tiny"), n_test_paths=2)
+    _, target = dynamics.arms("ur5_ur10", 0)
+    calls = []
+
+    def fake(arm, reference, model):
+        calls.append(reference)
+        unstable = len(calls) == 1 or failing_all
+        return TrackingResult(None, None, None, 0.0, 0.0, 0.0, 3 if unstable else -1)
+
+    monkeypatch.setattr(dynamics, "simulate_tracking", fake)
+    failing_all = False
+    reference, index = dynamics._feasible_reference(config, target, 1.0, 0)
+    assert index == 1 and reference is calls[1] and len(calls) == 2
+    failing_all = True
+    assert dynamics._feasible_reference(config, target, 1.0, 0) == (None, -1)

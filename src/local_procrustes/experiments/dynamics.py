@@ -360,19 +360,37 @@ def _pair_rows(pair: str, config: Config, seed: int) -> list[dict]:
             )
         )
     if control_models:
-        # The first held-out path again, sampled at the control rate (the same Fourier
-        # coefficients: task_paths draws them independently of the rate).
-        fine = task_paths(
-            config.n_pair_paths + 1,
-            duration=config.duration,
-            rate=config.control_rate,
-            amplitude=config.amplitude * scale,
-            rotation_amplitude=config.rotation_amplitude * scale,
-            random_state=seeds[1],
-        )[config.n_pair_paths]
-        reference = track_path(target, fine, rate=config.control_rate)
-        rows += _tracking_rows(pair, config, target, reference, nominal, control_models)
+        reference, path_index = _feasible_reference(config, target, scale, seeds[1])
+        if reference is not None:
+            rows += [
+                {**row, "reference_path": path_index}
+                for row in _tracking_rows(pair, config, target, reference, nominal, control_models)
+            ]
     return rows
+
+
+def _feasible_reference(config: Config, target: ArmDynamics, scale: float, seed: int):
+    """The first held-out path the target can follow at the control rate, and its index.
+
+    The held-out paths again, sampled at the control rate (the same Fourier coefficients:
+    `task_paths` draws them independently of the rate and of their number). Tracking one by
+    IK at 500 Hz can pass a near-singular posture where the joints jump: then even the exact
+    model drives the simulated arm unstable (seen on Panda -> UR5), and the path tests no
+    model. Such a path is skipped; (None, -1) when no held-out path is feasible.
+    """
+    fine = task_paths(
+        config.n_pair_paths + config.n_test_paths,
+        duration=config.duration,
+        rate=config.control_rate,
+        amplitude=config.amplitude * scale,
+        rotation_amplitude=config.rotation_amplitude * scale,
+        random_state=seed,
+    )[config.n_pair_paths :]
+    for index, path in enumerate(fine):
+        reference = track_path(target, path, rate=config.control_rate)
+        if simulate_tracking(target, reference, _true_model(target)).diverged_at < 0:
+            return reference, index
+    return None, -1
 
 
 def _true_model(arm: ArmDynamics):
