@@ -428,7 +428,8 @@ def run(config: Config, seed: int) -> list[dict]:
     list of dict
         ``kind='nmse'`` rows (one per pair x method x size: ``nmse_mean``,
         ``nmse_max``, ``nmse_j1..``) and ``kind='tracking'`` rows (``joint_rmse``,
-        ``task_rmse``, ``joint_max``).
+        ``task_rmse``, ``joint_max``, ``diverged_at``, and ``reference_path``: which
+        held-out path was tracked, see :func:`_feasible_reference`).
     """
     # A pair's seed depends on its place in PAIRS only: running a pair alone gives its rows.
     pair_seeds = dict(zip(PAIRS, sub_seeds(seed, len(PAIRS)), strict=True))
