@@ -50,7 +50,8 @@ def _weights(sample_weight, n: int) -> np.ndarray:
     return w
 
 
-_LOG_BOUNDS = {"amplitude": (1e-3, 1e3), "length": (1e-2, 1e3), "noise": (1e-8, 1.0)}
+_BOUNDS = {"amplitude": (1e-3, 1e3), "length": (1e-2, 1e3), "noise": (1e-8, 1.0)}
+"""Bounds of c, the length scales and σ² (scikit-learn's kernel bounds; optimised in log)."""
 _GPR_ALPHA = 1e-10
 """The jitter scikit-learn's `GaussianProcessRegressor` adds to the diagonal (its ``alpha``)."""
 
@@ -66,16 +67,14 @@ def _fit_kernel(
     """Log-hyperparameters ``[log c, log l, log σ²]`` of one output by maximum likelihood.
 
     L-BFGS-B from ``c = 1, l = 1, σ² = noise`` within the bounds of
-    :data:`_LOG_BOUNDS`, capped at `max_iter` iterations a start, plus
+    :data:`_BOUNDS`, capped at `max_iter` iterations a start, plus
     `n_restarts` starts drawn uniformly in the log bounds from
     ``RandomState(seed)``: the protocol of scikit-learn's
     `GaussianProcessRegressor` with this kernel. Returns the best start's
     parameters and the most iterations a start took.
     """
     d = X.shape[1]
-    bounds = np.log(
-        [_LOG_BOUNDS["amplitude"]] + [_LOG_BOUNDS["length"]] * d + [_LOG_BOUNDS["noise"]]
-    )
+    bounds = np.log([_BOUNDS["amplitude"]] + [_BOUNDS["length"]] * d + [_BOUNDS["noise"]])
     starts = [np.log(np.r_[1.0, np.ones(d), noise])]
     rng = np.random.RandomState(seed)
     starts += [rng.uniform(bounds[:, 0], bounds[:, 1]) for _ in range(n_restarts)]
@@ -216,8 +215,7 @@ class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
             )
             iterations.append(n_iter)
             signal = (
-                ConstantKernel(1.0, _LOG_BOUNDS["amplitude"])
-                * RBF(np.ones(d), _LOG_BOUNDS["length"])
+                ConstantKernel(1.0, _BOUNDS["amplitude"]) * RBF(np.ones(d), _BOUNDS["length"])
             ).clone_with_theta(theta[:-1])
             noise = float(np.exp(theta[-1]))
             K = signal(Xs[active])
