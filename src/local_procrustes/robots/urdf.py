@@ -28,6 +28,9 @@ __all__ = ["from_urdf"]
 _MOVING = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 _XACRO_NS = "http://www.ros.org/wiki/xacro"
+_NEEDS_YOURDFPY = (
+    "from_urdf needs the optional dependency yourdfpy: pip install 'local-procrustes[urdf]'."
+)
 
 
 def _z_to_axis(u: np.ndarray) -> np.ndarray:
@@ -239,10 +242,7 @@ def _parse(content: bytes, where: str):
     try:
         from lxml import etree  # yourdfpy's own XML parser, installed with it
     except ImportError as err:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "from_urdf needs the optional dependency yourdfpy: "
-            "pip install 'local-procrustes[urdf]'."
-        ) from err
+        raise ImportError(_NEEDS_YOURDFPY) from err
 
     if not content.strip():
         raise ValueError(f"{where} is empty: expected a URDF robot description.")
@@ -264,10 +264,7 @@ def _model(content: bytes, where: str):
     try:
         import yourdfpy
     except ImportError as err:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "from_urdf needs the optional dependency yourdfpy: "
-            "pip install 'local-procrustes[urdf]'."
-        ) from err
+        raise ImportError(_NEEDS_YOURDFPY) from err
     kwargs = {"build_scene_graph": False, "load_meshes": False, "load_collision_meshes": False}
     try:
         return yourdfpy.URDF.load(io.BytesIO(content), **kwargs).robot
