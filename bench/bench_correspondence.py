@@ -16,13 +16,15 @@ and the wall time of the pairing itself. ``--out rows.csv`` keeps the rows.
 measures a refinement with a GP last stage (``--fit-matches mutual``: fitted on mutual
 nearest neighbours only). ``--no-time-interpolate`` fits ``time`` on the logged rows of the
 pairs instead of the rows interpolated at their sub-sample positions (BENCHMARKS.md,
-"Correspondences", third round: before / after).
+"Correspondences", third round: before / after). ``--no-time-smooth --plain-eno`` is the
+fourth round's "before": ``pair_by_time(smooth=None)`` and the plain ENO stencil choice.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import time
 
 from local_procrustes.experiments import correspondence as C
@@ -54,8 +56,25 @@ def main() -> None:
         action="store_true",
         help="time: fit on the logged rows, not on rows interpolated at sub-sample positions",
     )
+    ap.add_argument(
+        "--no-time-smooth",
+        action="store_true",
+        help="time: align the raw signals (pair_by_time smooth=None), not the smoothed ones",
+    )
+    ap.add_argument(
+        "--plain-eno",
+        action="store_true",
+        help="time: interpolate rows on the plain ENO stencil, not the centred one on noisy logs",
+    )
     ap.add_argument("--out")
     args = ap.parse_args()
+    # Before/after switches of the fourth round, set on the modules for this process only.
+    if args.no_time_smooth:
+        C.pair_by_time = functools.partial(C.pair_by_time, smooth=None)
+    if args.plain_eno:
+        from local_procrustes.correspondence import _interpolation
+
+        _interpolation._ENO_FLOOR = 0.0
     config = dataclasses.replace(
         C.SCALES["paper"],
         n_runs=1,

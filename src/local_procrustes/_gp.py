@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from scipy.linalg import lapack
 
 __all__ = ["ard_negative_log_likelihood"]
@@ -65,29 +66,77 @@ def ard_negative_log_likelihood(
     amplitude, inv_sq = math.exp(theta[0]), np.exp(-2.0 * theta[1 : 1 + d])
     noise = math.exp(theta[-1])
     Z = X * np.sqrt(inv_sq)
-    norms = np.einsum("ij,ij->i", Z, Z)
-    sq_dist = norms[:, None] + norms[None, :] - 2.0 * (Z @ Z.T)
-    np.maximum(sq_dist, 0.0, out=sq_dist)
-    sq_dist[np.diag_indices(n)] = 0.0
-    signal = amplitude * np.exp(-0.5 * sq_dist)
-    K = signal.copy()
-    K[np.diag_indices(n)] += noise + jitter + relative_jitter * amplitude
-    L, info = lapack.dpotrf(K, lower=1)
+    signal = Z @ Z.T
+    K = np.empty_like(signal)
+    _kernel_matrices(signal, K, amplitude, noise + jitter + relative_jitter * amplitude)
+    # K's lower triangle in C order is the upper one of its Fortran-ordered transpose:
+    # LAPACK then factors and inverts in place, without copying n x n arrays.
+    U, info = lapack.dpotrf(K.T, lower=0, overwrite_a=1)
     if info != 0:
         return _FAILED, np.zeros_like(theta)
-    alpha = lapack.dpotrs(L, Y, lower=1)[0]
-    value = 0.5 * float(np.sum(Y * alpha)) + m * float(np.log(np.diag(L)).sum())
+    alpha = lapack.dpotrs(U, Y, lower=0)[0]
+    value = 0.5 * float(np.sum(Y * alpha)) + m * float(np.log(np.diag(U)).sum())
     if constant:
         value += 0.5 * n * m * _LOG_2PI
-    inv = lapack.dpotri(L, lower=1)[0]
-    inv = np.tril(inv) + np.tril(inv, -1).T
+    inv = lapack.dpotri(U, lower=0, overwrite_c=1)[0].T  # K⁻¹ in the lower triangle
     a2 = alpha.reshape(n, -1)
-    W = m * inv - a2 @ a2.T  # the value's gradient is ½ tr(W ∂K/∂θ)
-    M = W * signal
-    trace = float(np.trace(W))
+    # The value's gradient is ½ tr(W ∂K/∂θ) with W = m K⁻¹ - ααᵀ; M = W ∘ signal.
+    M, row_sums, trace = _gradient_weights(inv, a2 @ a2.T if m > 1 else a2[:, 0], signal, m)
     grad = np.empty(d + 2)
-    grad[0] = 0.5 * float(M.sum()) + 0.5 * relative_jitter * amplitude * trace
+    grad[0] = 0.5 * float(row_sums.sum()) + 0.5 * relative_jitter * amplitude * trace
     # ½ Σ_ij M_ij (x_id - x_jd)² / l_d² = (x_dᵀ diag(M 1) x_d - x_dᵀ M x_d) / l_d² (M symmetric)
-    grad[1 : 1 + d] = np.einsum("id,id->d", X, X * M.sum(axis=1)[:, None] - M @ X) * inv_sq
+    grad[1 : 1 + d] = np.einsum("id,id->d", X, X * row_sums[:, None] - M @ X) * inv_sq
     grad[-1] = 0.5 * noise * trace
     return value, grad
+
+
+# The two kernels below fuse what were ten full passes of NumPy over n x n arrays into two:
+# at the few hundred rows these GPs optimise on, memory traffic, not the O(n³) LAPACK calls,
+# set the time of a likelihood evaluation.
+@njit(cache=True)
+def _kernel_matrices(gram: np.ndarray, K: np.ndarray, amplitude: float, diagonal: float) -> None:
+    """Overwrite the Gram matrix ``Z Zᵀ`` with the signal kernel; its lower triangle plus
+    `diagonal` on the diagonal goes to `K` (all that Cholesky reads)."""
+    n = gram.shape[0]
+    norms = np.empty(n)
+    for i in range(n):
+        norms[i] = gram[i, i]
+    for i in range(n):
+        gram[i, i] = amplitude
+        K[i, i] = amplitude + diagonal
+        for j in range(i):
+            # Clipped at 0: the expanded square can round below it for near rows.
+            sq = max(norms[i] + norms[j] - 2.0 * gram[i, j], 0.0)
+            v = amplitude * math.exp(-0.5 * sq)
+            gram[i, j] = v
+            gram[j, i] = v
+            K[i, j] = v
+
+
+@njit(cache=True)
+def _gradient_weights(inv: np.ndarray, outer: np.ndarray, signal: np.ndarray, m: int):
+    """``M = (m K⁻¹ - ααᵀ) ∘ signal`` (full, symmetric), its row sums and ``tr W``.
+
+    `inv` holds K⁻¹ in its lower triangle (LAPACK's ``potri``) and is overwritten with M;
+    `outer` is ααᵀ (n x n), or α itself (n,) for one target column.
+    """
+    n = inv.shape[0]
+    single = outer.ndim == 1
+    row_sums = np.zeros(n)
+    trace = 0.0
+    for i in range(n):
+        for j in range(i + 1):
+            a = outer[i] * outer[j] if single else outer[i, j]
+            w = m * inv[i, j] - a
+            if i == j:
+                trace += w
+                v = w * signal[i, i]
+                inv[i, i] = v
+                row_sums[i] += v
+            else:
+                v = w * signal[i, j]
+                inv[i, j] = v
+                inv[j, i] = v
+                row_sums[i] += v
+                row_sums[j] += v
+    return inv, row_sums, trace

@@ -547,6 +547,16 @@ def _match_arg(text: str | None):
     return _columns_arg(left), _columns_arg(right)
 
 
+def _smooth_arg(text: str):
+    """``--smooth``: 'auto', 'none' or a window (pair_by_time checks the window)."""
+    if text in ("auto", "none"):
+        return None if text == "none" else text
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"--smooth must be auto, none or an odd window; got {text!r}") from None
+
+
 def _pair_rows(args: argparse.Namespace) -> int:
     """``lpa pair``: find pairs of rows of two logs, write source_row,target_row,confidence."""
     from .correspondence import pair_by_task_space, pair_by_time, pair_unpaired
@@ -581,7 +591,11 @@ def _pair_rows(args: argparse.Namespace) -> int:
             T = _columns_of(Xt, t_names, match[1], args.target)
             if args.by == "time":
                 found = pair_by_time(
-                    S, T, max_offset=args.max_offset, interpolate=not args.no_interpolate
+                    S,
+                    T,
+                    max_offset=args.max_offset,
+                    interpolate=not args.no_interpolate,
+                    smooth=_smooth_arg(args.smooth),
                 )
             else:
                 if args.tol is None:
@@ -656,6 +670,13 @@ def _add_pair_parser(sub) -> None:
         action="store_true",
         help="time: whole rows only (default: also write source_position,target_position, "
         "the fractional rows of the sub-sample alignment, which lpa fit --pairs reads)",
+    )
+    pair.add_argument(
+        "--smooth",
+        default="auto",
+        help="time: smoothing of the compared columns to find the alignment (the rows stay "
+        "raw): auto (from each log's noise; noise-free logs untouched), none, or an odd "
+        "window of at least 5 rows",
     )
     pair.add_argument("--soft", action="store_true", help="unpaired: 5 weighted pairs a row")
     pair.add_argument("--seed", type=_non_negative_int, default=0, help="unpaired: random_state")

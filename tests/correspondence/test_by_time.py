@@ -276,3 +276,120 @@ def test_interpolate_false_keeps_whole_rows():
         pair_by_time(S, T, interpolate=1)
     with pytest.raises(TypeError, match="drop_kinks"):
         pair_by_time(S, T, drop_kinks="no")
+
+
+# -- smoothing of the alignment signals (smooth='auto') -----------------------------------------
+#
+# With white noise σ a sample (per column, in the scaled signal pair_by_time compares) and a
+# log moving v a sample, a matched position is off by the tangential noise of both signals over
+# v (first order). A local cubic over w rows (Savitzky–Golay) leaves the noise variance
+# σ² c₀(w), c₀ its centre weight (2.25/w for large w), so along the unit tangent u the position
+# error of a pair has variance Σ_c u_c² σ_c² (c₀(w_source,c) + c₀(w_target,c)) / v_t² in
+# target rows. The tolerance is 1.5 times that prediction (the smoother's bias and the noise
+# estimate; measured 0.93–1.15 of it over 12 draws at two noise levels); without smoothing
+# (c₀ = 1) the same logs miss it by more than 1.8x.
+
+
+def _warped_noisy_logs(sigma, seed):
+    rng = np.random.default_rng(seed)
+    b, n_s, n_t = 0.08, 800, 1000
+    warp = lambda t: t + b * np.sin(2 * np.pi * t)  # noqa: E731
+    s_src = np.linspace(0.0, 1.0, n_s)
+    S = _path_c(s_src) + rng.normal(scale=sigma, size=(n_s, 2))
+    T = _path_c(warp(np.linspace(0.0, 1.0, n_t))) + rng.normal(scale=sigma, size=(n_t, 2))
+    return S, T, s_src, warp, b, n_t
+
+
+def _position_error_and_prediction(found, S, T, sigma, s_src, warp, b, n_t):
+    from scipy.signal import savgol_coeffs
+
+    s = s_src[found.source_index]
+    t = s.copy()
+    for _ in range(40):  # the true target time of each source sample (Newton on the warp)
+        t -= (warp(t) - s) / (1 + 2 * np.pi * b * np.cos(2 * np.pi * t))
+    err = found.target_position - t * (n_t - 1)
+    _, scale = _scaled(S, T)
+    d = 1e-6
+    tangent = (_path_c(s + d) - _path_c(s - d)) / (2 * d) / scale
+    speed = np.linalg.norm(tangent, axis=1)
+    v_t = speed * (1 + 2 * np.pi * b * np.cos(2 * np.pi * t)) / (n_t - 1)  # a target row
+    u = tangent / speed[:, None]
+
+    def c0(w):
+        return 1.0 if w == 1 else float(savgol_coeffs(w, 3)[w // 2])
+
+    windows = found.info["smooth_windows"]
+    var = sum(
+        u[:, c] ** 2
+        * (sigma / scale[c]) ** 2
+        * (c0(windows["source"][c]) + c0(windows["target"][c]))
+        for c in range(2)
+    )
+    return float(np.sqrt(np.mean(err**2))), float(np.sqrt(np.mean(var / v_t**2)))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_noisy_time_warp_is_recovered_better_with_adaptive_smoothing(seed):
+    # Noise 2.5x the motion of a sample: DTW on the raw signals aligns to the noise.
+    sigma = 0.0015
+    S, T, s_src, warp, b, n_t = _warped_noisy_logs(sigma, seed)
+    auto = pair_by_time(S, T, max_offset=0.0)
+    raw = pair_by_time(S, T, max_offset=0.0, smooth=None)
+    windows = auto.info["smooth_windows"]
+    assert max(windows["source"]) > 1 and max(windows["target"]) > 1
+    assert raw.info["smooth_windows"] == {"source": [1, 1], "target": [1, 1]}
+    rms, predicted = _position_error_and_prediction(auto, S, T, sigma, s_src, warp, b, n_t)
+    assert rms <= 1.5 * predicted
+    rms_raw, _ = _position_error_and_prediction(raw, S, T, sigma, s_src, warp, b, n_t)
+    assert rms_raw > 1.8 * 1.5 * predicted
+    # More pairs survive one to one, and rows are still read from the raw logs.
+    assert len(auto) > len(raw)
+    _, rows = auto.take(S, T)
+    from local_procrustes.correspondence import interpolate_rows
+
+    np.testing.assert_array_equal(rows, interpolate_rows(T, auto.target_position))
+
+
+def test_noise_free_and_low_noise_logs_are_not_smoothed():
+    S, T, *_ = _warped_noisy_logs(0.0, 0)
+    auto = pair_by_time(S, T, max_offset=0.0)
+    raw = pair_by_time(S, T, max_offset=0.0, smooth=None)
+    assert auto.info["smooth_windows"] == {"source": [1, 1], "target": [1, 1]}
+    np.testing.assert_array_equal(auto.target_position, raw.target_position)
+    np.testing.assert_array_equal(auto.confidence, raw.confidence)
+    # Noise a tenth of the motion of a sample: samples are ordered by the motion, left alone.
+    S, T, *_ = _warped_noisy_logs(0.00006, 0)
+    assert pair_by_time(S, T, max_offset=0.0).info["smooth_windows"]["target"] == [1, 1]
+
+
+def test_fixed_smoothing_window_and_bad_values():
+    S = _path_c(np.linspace(0, 1, 100))
+    T = _path_c(np.linspace(0, 1, 130))
+    found = pair_by_time(S, T, max_offset=0.0, smooth=15)
+    assert found.info["smooth_windows"] == {"source": [15, 15], "target": [15, 15]}
+    assert pair_by_time(S, T, smooth=1).info["smooth_windows"]["source"] == [1, 1]
+    assert pair_by_time(S[:9], T, smooth=15).info["smooth_windows"]["source"] == [9, 9]
+    for bad in ("yes", 4, 3, 0):
+        with pytest.raises(ValueError, match="smooth"):
+            pair_by_time(S, T, smooth=bad)
+    for bad in (2.5, True):
+        with pytest.raises(TypeError, match="smooth"):
+            pair_by_time(S, T, smooth=bad)
+
+
+def test_cli_smooth_option(tmp_path, capsys):
+    # lpa pair --by time --smooth: the same choices; a bad one is exit 2, nothing written.
+    from local_procrustes.cli import main
+    from local_procrustes.io import write_table
+
+    write_table(tmp_path / "a.csv", _path_c(np.linspace(0, 1, 80)), ["x", "y"])
+    write_table(tmp_path / "b.csv", _path_c(np.linspace(0, 1, 100) ** 1.2), ["x", "y"])
+    out = tmp_path / "p.csv"
+    argv = ["pair", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--by", "time"]
+    for value in ("auto", "none", "9"):
+        assert main([*argv, "--smooth", value, "-o", str(out)]) == 0
+    out.unlink()
+    for value in ("4", "lots"):
+        assert main([*argv, "--smooth", value, "-o", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("lpa pair: ") and "smooth must be" in err and not out.exists()

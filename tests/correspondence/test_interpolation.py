@@ -35,3 +35,22 @@ def test_short_logs_are_interpolated_linearly_and_bad_positions_rejected():
     for bad in ([-0.1], [2.01], [np.nan]):
         with pytest.raises(ValueError, match="within the 3 rows"):
             interpolate_rows(X, bad)
+
+
+def test_noisy_log_is_read_on_centred_stencils():
+    # On white noise every stencil's fifth difference has one distribution, so the plain ENO
+    # choice is random, and a stencil with the interval at its end multiplies the noise
+    # variance of a mid-interval row by sum_m L_m(x)^2 = 2.52 (Lagrange weights; the centred
+    # stencil 0.706 = 46 259 / 65 536). With the centred stencil wherever it is no rougher than
+    # 10x the median (all but a few rows), the variance is 0.706 within the scatter of its
+    # estimate over 2 x 3000 rows (neighbours share stencils: a few % relative); the plain
+    # choice gives 1.18 on these logs.
+    rng = np.random.default_rng(0)
+    n = 3000
+    smooth = np.column_stack([np.sin(np.linspace(0, 3, n)), np.cos(np.linspace(0, 2, n))])
+    noise = rng.normal(scale=1e-3, size=(n, 2))
+    u = np.arange(5, n - 6) + 0.5
+    truth = np.column_stack([np.sin(3 * u / (n - 1)), np.cos(2 * u / (n - 1))])
+    err = interpolate_rows(smooth + noise, u) - truth
+    ratio = float(np.mean(err**2)) / 1e-6
+    assert abs(ratio - 46259 / 65536) <= 0.1

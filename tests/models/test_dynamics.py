@@ -3,9 +3,18 @@
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from local_procrustes.models.dynamics import RigidBodyModel, SemiparametricID, SubsetGP
+from local_procrustes.models.dynamics import (
+    _PREDICT_ROWS,
+    RigidBodyModel,
+    SemiparametricID,
+    SubsetGP,
+    _ard_kernel,
+)
+
+EPS = np.finfo(np.float64).eps
 
 # A row's weight sets its noise variance and its place in the subsets; it is not a
 # repetition count, so weights of 2 and a duplicated row differ (by design).
@@ -40,6 +49,50 @@ def test_subset_gp_uses_heavy_rows_first_and_is_seeded():
     np.testing.assert_array_equal(gp.X_active_, expected)
     again = SubsetGP(n_optimise=30, n_active=40, random_state=0).fit(X, Y, sample_weight=w)
     np.testing.assert_array_equal(gp.predict(X), again.predict(X))
+
+
+def test_ard_kernel_equals_scikit_learns_constant_times_rbf():
+    rng = np.random.default_rng(7)
+    d = 5
+    A, B = rng.normal(size=(40, d)), rng.normal(size=(30, d))
+    theta = np.r_[np.log(1.7), np.log(rng.uniform(0.5, 3.0, d))]
+    reference = (ConstantKernel() * RBF(np.ones(d))).clone_with_theta(theta)
+    # The product form's distance carries an absolute error of a few eps * (|u|^2 + |v|^2)
+    # (cancellation), which is a relative error of the same size in a * exp(-d^2 / 2).
+    U, V = A / np.exp(theta[1:]), B / np.exp(theta[1:])
+    scale = (U**2).sum(1).max() + (V**2).sum(1).max()
+    rtol = 8 * EPS * scale  # ~1e-13 here; any wrong factor or scaling is an O(1) error
+    np.testing.assert_allclose(_ard_kernel(theta, A, B), reference(A, B), rtol=rtol, atol=0)
+    gram = _ard_kernel(theta, A)
+    np.testing.assert_allclose(gram, reference(A), rtol=rtol, atol=0)
+    np.testing.assert_array_equal(np.diag(gram), np.full(len(A), 1.7))
+    # A duplicated row is at distance 0 up to that rounding; no value exceeds a (clipped).
+    assert _ard_kernel(theta, A[:1], A[:1]).item() == pytest.approx(1.7, rel=rtol)
+    assert np.all(_ard_kernel(theta, A, A[:3]) <= 1.7)
+
+
+def test_subset_gp_predicts_with_scikit_learns_kernel():
+    X, Y = _smooth(150, 8)
+    Y = Y + np.random.default_rng(10).normal(0, 0.05, Y.shape)  # a noise level keeps K well posed
+    Xt, _ = _smooth(_PREDICT_ROWS + 44, 9)  # more rows than one prediction block
+    w = np.r_[np.ones(50), np.full(100, 0.5)]
+    gp = SubsetGP(n_optimise=60, n_active=80, random_state=0).fit(X, Y, sample_weight=w)
+    Xs, Zs = (Xt - gp.x_mean_) / gp.x_scale_, gp.X_active_
+    active = [np.flatnonzero((row == (X - gp.x_mean_) / gp.x_scale_).all(1))[0] for row in Zs]
+    w_active, Y_active = w[active], Y[active]
+    reference, bound = np.empty_like(gp.predict(Xt)), 0.0
+    for j, kernel in enumerate(gp.kernels_):
+        # kernels_ stores exp(theta); its theta is log(exp(theta)), a round trip of ~1 ulp.
+        np.testing.assert_allclose(kernel.theta, gp.kernel_theta_[j], rtol=4 * EPS, atol=4 * EPS)
+        K = kernel(Zs) + np.diag(gp.noise_[j] / w_active + 1e-10)
+        alpha = np.linalg.solve(K, (Y_active[:, j] - gp.y_mean_[j]) / gp.y_scale_[j])
+        reference[:, j] = (kernel(Xs, Zs) @ alpha) * gp.y_scale_[j] + gp.y_mean_[j]
+        # Entries differ by a few eps * |u|^2 (|u|^2 = O(1) here), so |dK| <~ n eps |K|, which
+        # the solve amplifies by at most cond(K) (Higham, Accuracy and Stability, Thm 7.2).
+        bound = max(bound, np.linalg.cond(K) * len(K) * EPS)
+    scale = np.abs(reference).max(axis=0)
+    assert 0 < bound < 1e-6  # a wrong kernel is an O(1) error, far above the bound
+    np.testing.assert_array_less(np.abs(gp.predict(Xt) - reference).max(axis=0), bound * scale)
 
 
 def test_subset_gp_errors():

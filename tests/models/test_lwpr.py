@@ -150,6 +150,20 @@ def test_same_seed_same_model_other_seed_other_model(arm_data):
     np.testing.assert_array_equal(a.predict(Xt[:500]), b.predict(Xt[:500]))
 
 
+def test_update_budget_caps_the_passes_but_not_below_one(arm_data):
+    # 1000 rows with a budget of 3500 updates: 3 whole passes, the model of n_epochs=3 to the
+    # bit; a budget below one pass still makes one.
+    X, Y, Xt, _ = arm_data
+    X, Y = X[:1000], Y[:1000]
+    budget = LWPR(n_epochs=20, max_updates=3500, random_state=3).fit(X, Y)
+    three = LWPR(n_epochs=3, random_state=3).fit(X, Y)
+    np.testing.assert_array_equal(budget.predict(Xt[:300]), three.predict(Xt[:300]))
+    assert budget.n_updates_ == three.n_updates_ == 3000
+    assert LWPR(max_updates=10, random_state=3).fit(X, Y).n_updates_ == 1000
+    # Small data keeps every pass of n_epochs.
+    assert LWPR(n_epochs=4, max_updates=10**6, random_state=3).fit(X, Y).n_updates_ == 4000
+
+
 @pytest.mark.parametrize(
     "params",
     [
@@ -242,6 +256,8 @@ def test_bad_shapes_and_values_raise(small_model):
         ({"norm_in": [1.0, 0.0]}, ValueError),
         ({"diag_only": "yes"}, TypeError),
         ({"w_cutoff": 1.0}, ValueError),
+        ({"max_updates": 0}, ValueError),
+        ({"max_updates": 1.5e5}, TypeError),
     ],
 )
 def test_invalid_parameters_raise(params, error):

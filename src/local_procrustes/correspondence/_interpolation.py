@@ -25,6 +25,15 @@ NODES = 6
 _VANDERMONDE_INV = np.linalg.inv(np.vander(np.arange(float(NODES)), NODES, increasing=True))
 # First rows of the stencils holding the interval [k, k + 1], relative to k, centred first.
 _OFFSETS = -np.array(sorted(range(NODES - 1), key=lambda o: (abs(o - (NODES // 2 - 1)), o)))
+# ENO picks another stencil than the centred one only if it is smoother than this many times
+# the log's median roughness: rougher stencils are floored there, ties go to the most centred.
+# On a noisy log every stencil's fifth difference is noise of one distribution and the plain
+# ENO choice is random; a stencil with the interval at its end multiplies the noise variance
+# of an interpolated row by up to 2.5 (the centred one by 0.71–0.92), which cost LPA fitted on
+# the rows 1.59x against 0.95x the true pairs (2-link, N = 10 000, 1 mrad noise). A noise-free
+# kink makes its stencils 1e4x the median or more (ENO still avoids it), and in smooth stretches
+# the centred stencil is the most accurate (Lagrange product 3.5 mid-interval against 14.8).
+_ENO_FLOOR = 10.0
 
 
 def _column_scale(X: np.ndarray) -> np.ndarray:
@@ -45,17 +54,20 @@ def stencil_start(X: np.ndarray, k: np.ndarray, rough: np.ndarray | None = None)
 
     ENO choice (Harten et al., J. Comput. Phys. 71, 1987): of the stencils holding
     the interval, the one whose highest difference is smallest, i.e. the smoothest
-    side (the centred one on ties). A pause or a change of speed in the log is a
-    kink in the rows as a function of the row index; a polynomial across it is off
-    by O(h) there (a global spline rings on for several samples), while the
-    stencil on the smooth side keeps its full order. Columns are scaled by their
-    spread (floored at a tenth of the largest), so units do not choose.
+    side; but the centred one wherever it is no rougher than 10x the log's median
+    (``_ENO_FLOOR``: on a noisy log the plain choice follows the noise). A pause or a
+    change of speed in the log is a kink in the rows as a function of the row index;
+    a polynomial across it is off by O(h) there (a global spline rings on for
+    several samples), while the stencil on the smooth side keeps its full order.
+    Columns are scaled by their spread (floored at a tenth of the largest), so
+    units do not choose.
     """
     n = X.shape[0]
     rough = roughness(X) if rough is None else rough
+    floor = _ENO_FLOOR * float(np.median(rough)) if rough.size else 0.0
     cand = k[:, None] + _OFFSETS
     valid = (cand >= 0) & (cand <= n - NODES)
-    cost = np.where(valid, rough[np.clip(cand, 0, n - NODES)], np.inf)
+    cost = np.where(valid, np.maximum(rough[np.clip(cand, 0, n - NODES)], floor), np.inf)
     return cand[np.arange(k.size), np.argmin(cost, axis=1)]
 
 
@@ -80,7 +92,8 @@ def interpolate_rows(X, positions) -> np.ndarray:
 
     Position ``k + t`` (``0 <= t < 1``) is read from the quintic through six
     consecutive rows holding rows ``k`` and ``k + 1``, chosen on the smooth side of
-    any kink (ENO: the stencil of smallest fifth difference), the same for every
+    any kink (ENO: the stencil of smallest fifth difference, but the centred one
+    where that is no rougher than 10x the log's median), the same for every
     column, so an interpolated row is one consistent row of the log. Whole
     positions give the logged rows exactly. Logs of fewer than 6 rows are
     interpolated linearly.

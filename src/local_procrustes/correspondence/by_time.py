@@ -14,6 +14,14 @@ each paired sample between the rows of the denser log, at the point of a
 local quintic through them nearest in the signal, and the pairs are fitted
 on rows interpolated there (BENCHMARKS.md, "Correspondences", third round).
 
+Noise larger than the distance the signal moves between two samples (a densely
+sampled log) makes DTW align to the noise. ``smooth='auto'`` therefore smooths
+the signals that *find* the alignment and the positions, each column by a local
+cubic (Savitzky–Golay) whose window follows from that log's own noise level
+(:func:`_auto_windows`), and leaves noise-free and low-noise logs untouched; the
+pairs and positions still index the raw rows (BENCHMARKS.md, "Correspondences",
+fourth round).
+
 The alignment itself is dtaidistance's C implementation (``dtw_ndim``,
 multivariate "dependent" DTW with psi relaxation for free starts and ends):
 10 000 x 13 000 samples take 2–4 s on one core. It keeps the full
@@ -26,7 +34,10 @@ same stretch of the task, or be trimmed first.
 
 from __future__ import annotations
 
+from math import comb
+
 import numpy as np
+from scipy.signal import savgol_coeffs, savgol_filter
 
 from .._validation import as_2d_float, check_int, check_real
 from ._interpolation import NODES, coefficients, evaluate, roughness, stencil_start
@@ -39,6 +50,11 @@ __all__ = ["pair_by_time"]
 _KINK_FACTOR = 1000.0
 # 2.5e8 cells of 8 bytes: 2 GB for the full DTW matrix, the most we let one call hold.
 _MAX_CELLS = 250_000_000
+# Smoothing of the alignment signals (smooth='auto'): a local cubic (Savitzky–Golay), the
+# noise read from 4th differences, windows from 5 rows up to a quarter of the log (<= 401).
+_SMOOTH_ORDER = 3
+_NOISE_DIFFERENCE = 4
+_MAX_WINDOW = 401
 
 
 def _standardise_jointly(S: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -53,6 +69,121 @@ def _standardise_jointly(S: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.n
     top = float(scale.max())
     scale = np.maximum(scale, 0.1 * top) if top > 0 else np.ones_like(scale)
     return (S - mean) / scale, (T - mean) / scale
+
+
+def _noise_sigma(X: np.ndarray) -> np.ndarray:
+    """Robust standard deviation of the white noise on each column of a smooth log.
+
+    The k-th difference of white noise of variance σ² has variance C(2k, k) σ²; that of
+    a smooth signal sampled densely is O(h^k |f⁽ᵏ⁾|), negligible beside it. The median
+    absolute deviation (x 1.4826: consistent for Gaussian noise) ignores the few rows a
+    pause or a kink spoils.
+    """
+    k = _NOISE_DIFFERENCE
+    if X.shape[0] <= k:
+        return np.zeros(X.shape[1])
+    d = np.diff(X, n=k, axis=0)
+    mad = np.median(np.abs(d - np.median(d, axis=0)), axis=0)
+    return 1.4826 * mad / np.sqrt(comb(2 * k, k))
+
+
+def _motion_per_sample(X: np.ndarray, sigma: np.ndarray) -> float:
+    """Distance the noise-free signal moves per sample (median over the log).
+
+    Over a lag of L rows the squared displacement is the motion's (L v)² plus the
+    noise's 2 Σ σ²: the lag doubles until the noise is under a quarter of it (or
+    reaches an eighth of the log), and the noise is then subtracted.
+    """
+    n = X.shape[0]
+    noise2 = 2.0 * float(np.sum(sigma**2))
+    lag = 1
+    while True:
+        d2 = float(np.median(np.sum((X[lag:] - X[:-lag]) ** 2, axis=1)))
+        if d2 >= 4.0 * noise2 or 2 * lag > max(n // 8, 1):
+            return float(np.sqrt(max(d2 - noise2, 0.0))) / lag
+        lag *= 2
+
+
+def _window_grid(n: int) -> list[int]:
+    """Odd Savitzky–Golay windows from 5 rows to a quarter of the log, 25 % apart."""
+    top = min(n // 4, _MAX_WINDOW)
+    grid: list[int] = []
+    w = float(_SMOOTH_ORDER + 2)
+    while round(w) | 1 <= top:
+        odd = round(w) | 1
+        if not grid or odd > grid[-1]:
+            grid.append(odd)
+        w *= 1.25
+    return grid
+
+
+def _auto_windows(X: np.ndarray) -> list[int]:
+    """The smoothing window of each column of a (standardised) alignment signal.
+
+    Why: DTW and the nearest-sample matching order the samples by their distance in
+    the signal. Where the noise of a column exceeds the distance the signal moves per
+    sample, ``v``, neighbouring samples are no longer told apart by their position,
+    and the alignment follows the noise (UR5 -> UR10 with 1 mm noise and 0.63 mm a
+    sample). Below that the samples are ordered by the motion, and smoothing could
+    only add bias (a noise-free log is left as it is, bit for bit): window 1. The
+    test is per column: along the unit direction of motion u the noise has variance
+    Σ u_c² σ_c² <= max σ_c², so once no column is noisier than v neither is the
+    motion's direction. (Measured at N = 1000: 1 mrad on the 2-link and 3-DoF joint
+    angles is 0.1–0.85 v, left alone, where a fixed window was worse; 1 mm on UR5 ->
+    UR10 positions is 1.2–2 v in x and y and 11–20 v in the flat height.)
+
+    Above it, a local polynomial of degree p over w samples (Savitzky–Golay) leaves
+    white noise of variance σ² c₀(w), c₀ its centre weight (= the sum of its squared
+    weights, a projection; ≈ (p + 1)/w, 2.25/w for the cubic), while its bias grows as
+    the (p + 1)-th derivative times (w h)^(p+1): at a pause or a change of speed it
+    rounds the corner over w/2 samples. Neither the derivative nor the pauses are known,
+    so the window minimises Stein's unbiased estimate of the mean squared error of the
+    smoothed column (Mallows' C_p for a linear smoother): with ``r = x - S_w x``,
+    E|r|²/n = σ² (1 - c₀) + bias², hence MSE(w) ≈ mean(r²) - σ² + 2 σ² c₀(w), read
+    over the rows every window leaves inside the log. The alignment error along the
+    path is that residual error over ``v``, so the window with the smallest MSE is the
+    best one for the alignment too. Columns differ: a column that barely moves (the
+    height of a horizontal path) takes a long window at no cost in bias.
+    """
+    n, m = X.shape
+    sigma = _noise_sigma(X)
+    v = _motion_per_sample(X, sigma)
+    grid = _window_grid(n)
+    windows = [1] * m
+    if not grid:
+        return windows
+    inner = slice(grid[-1] // 2, n - grid[-1] // 2)
+    for c in range(m):
+        s2 = float(sigma[c]) ** 2
+        if sigma[c] <= v:
+            continue
+        best = s2  # w = 1: r = 0, c0 = 1
+        for w in grid:
+            r = X[:, c] - savgol_filter(X[:, c], w, _SMOOTH_ORDER)
+            c0 = float(savgol_coeffs(w, _SMOOTH_ORDER)[w // 2])
+            mse = float(np.mean(r[inner] ** 2)) - s2 + 2.0 * s2 * c0
+            if mse < best:
+                best, windows[c] = mse, w
+    return windows
+
+
+def _smooth_columns(X: np.ndarray, windows: list[int]) -> np.ndarray:
+    if all(w == 1 for w in windows):
+        return X
+    out = X.copy()
+    for c, w in enumerate(windows):
+        if w > 1:
+            out[:, c] = savgol_filter(X[:, c], w, _SMOOTH_ORDER)
+    return out
+
+
+def _smoothing_windows(smooth, n: int, m: int, X: np.ndarray) -> list[int]:
+    if smooth is None:
+        return [1] * m
+    if isinstance(smooth, str):
+        return _auto_windows(X)
+    w = min(int(smooth), n if n % 2 else n - 1)  # no longer than the log
+    return [w if w > _SMOOTH_ORDER else 1] * m
 
 
 def _mutual_best(i: np.ndarray, j: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -193,6 +324,7 @@ def pair_by_time(
     drop_kinks: bool = True,
     window: int | None = None,
     max_cells: int = _MAX_CELLS,
+    smooth: str | int | None = "auto",
 ) -> Correspondences:
     """Pair the samples of two logs of one task by dynamic time warping.
 
@@ -256,15 +388,30 @@ def pair_by_time(
     max_cells : int, default=250 000 000
         Above ``n_source * n_target`` cells, use the low-memory alignment
         (see the module docstring; requires ``max_offset == 0``).
+    smooth : 'auto', int or None, default='auto'
+        Smoothing of the signals used to *find* the alignment and the
+        sub-sample positions (a local cubic, Savitzky–Golay, per column);
+        the pairs still index, and :meth:`Correspondences.take` still reads,
+        the raw logs. ``'auto'``: from each log's own noise, estimated from
+        its 4th differences: a column whose noise is below the distance the
+        signal moves per sample is left as it is (noise-free and low-noise
+        logs are not smoothed at all); a noisier one gets the window that
+        minimises the estimated mean squared error of the smoothed column
+        (Stein's unbiased risk estimate), at most a quarter of the log or 401
+        rows. An odd int of at least 5: that window for every column of both
+        logs (shortened to the log). None or 1: no smoothing.
 
     Returns
     -------
     Correspondences
         ``method='time'``. ``confidence = exp(-d² / (2 σ²))`` with ``d`` the
-        scaled distance of the aligned (integer) samples and ``σ`` a robust scale of
-        those distances (1.4826 x their median): 1 for a sample that agrees as
+        scaled (and smoothed, see `smooth`) distance of the aligned (integer)
+        samples and ``σ`` a robust scale of those distances (1.4826 x their
+        median): 1 for a sample that agrees as
         well as is typical, near 0 for one far worse. ``info``: ``dtw_distance``,
-        ``path_length``, ``low_memory`` and, with `interpolate`, ``kinked_pairs``.
+        ``path_length``, ``low_memory``, ``smooth_windows`` (the window of each
+        signal column, ``{'source': [...], 'target': [...]}``, 1 = unsmoothed)
+        and, with `interpolate`, ``kinked_pairs``.
 
     Notes
     -----
@@ -294,8 +441,22 @@ def pair_by_time(
         if not isinstance(flag, bool | np.bool_):
             raise TypeError(f"{name} must be True or False; got {flag!r}")
     check_int(max_cells, "max_cells", low=1)
+    if isinstance(smooth, str):
+        if smooth != "auto":
+            raise ValueError(f"smooth must be 'auto', None or an odd window; got {smooth!r}")
+    elif smooth is not None:
+        check_int(smooth, "smooth", low=1)
+        if smooth != 1 and (smooth % 2 == 0 or smooth <= _SMOOTH_ORDER):
+            raise ValueError(
+                f"smooth must be 1 or an odd window of at least {_SMOOTH_ORDER + 2} rows "
+                f"(a local cubic); got {smooth}"
+            )
     Ss, Ts = _standardise_jointly(S, T)
     n_s, n_t = S.shape[0], T.shape[0]
+    # Only the signals that find the alignment are smoothed; the rows stay the raw ones.
+    windows_s = _smoothing_windows(smooth, n_s, S.shape[1], Ss)
+    windows_t = _smoothing_windows(smooth, n_t, T.shape[1], Ts)
+    Ss, Ts = _smooth_columns(Ss, windows_s), _smooth_columns(Ts, windows_t)
     kwargs: dict = {"use_c": True}
     if window is not None:
         kwargs["window"] = int(window)
@@ -359,6 +520,7 @@ def pair_by_time(
             "dtw_distance": dtw_distance,
             "path_length": int(path.shape[0]),
             "low_memory": big,
+            "smooth_windows": {"source": windows_s, "target": windows_t},
             **info_extra,
         },
         **positions,

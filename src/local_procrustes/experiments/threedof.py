@@ -23,7 +23,7 @@ from ._common import Claim, curve, joint_space_rows, mean_of, mm, plot_curves, p
 from .twolink import _LABELS, _STYLES
 
 NAME = "threedof"
-RUN_COST = 220
+RUN_COST = 60
 """CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 _HALF_PI = math.pi / 2
 
@@ -55,8 +55,14 @@ class Config:
     learner_params: dict[str, Any] = field(default_factory=dict)
 
 
+# A fit on the 100 000 transferred points plus N makes 20 LWPR passes by default, 4x the
+# work of 5 for the same model: 5 passes give the 20-pass model RMSE to 0.1 % (PA and LPA,
+# N = 1000 and 10 000, and the ground truth; BENCHMARKS.md). The budget leaves every fit of
+# at most 30 000 rows (no transfer, the quick scale) all 20 passes.
+_PAPER_LWPR_UPDATES = 600_000
+
 SCALES = {
-    "paper": Config(),
+    "paper": Config(learner_params={"max_updates": _PAPER_LWPR_UPDATES}),
     "quick": Config(
         n_runs=2, sizes=(250, 500, 1000, 2000), n_source=2500, n_test=2000, n_truth=4000
     ),

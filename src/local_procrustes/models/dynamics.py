@@ -19,6 +19,8 @@ All take inputs ``X = [q, qd, qdd]`` of shape (n, 3 * n_joints) and torques
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 from scipy.optimize import minimize
@@ -54,6 +56,8 @@ _BOUNDS = {"amplitude": (1e-3, 1e3), "length": (1e-2, 1e3), "noise": (1e-8, 1.0)
 """Bounds of c, the length scales and σ² (scikit-learn's kernel bounds; optimised in log)."""
 _GPR_ALPHA = 1e-10
 """The jitter scikit-learn's `GaussianProcessRegressor` adds to the diagonal (its ``alpha``)."""
+_PREDICT_ROWS = 256
+"""Rows a prediction block: a (256, n_active) kernel block is 3 MB at n_active = 1500."""
 
 
 def _objective(theta: np.ndarray, X: np.ndarray, y: np.ndarray):
@@ -93,6 +97,36 @@ def _fit_kernel(
         if best is None or res.fun < best_value:
             best, best_value = res.x, float(res.fun)
     return best, most
+
+
+def _ard_kernel(theta: np.ndarray, A: np.ndarray, B: np.ndarray | None = None) -> np.ndarray:
+    """``a · exp(-½ |A/l - B/l|²)`` for ``theta = log [a, l_1..l_d]``; B None: A's Gram matrix.
+
+    The values of scikit-learn's ``ConstantKernel(a) * RBF(l)`` (inputs divided
+    by l as it does), but the exponent ``-½ |u - v|² = u·v - ½|u|² - ½|v|²``
+    comes from one matrix product of the inputs augmented with their half
+    squared norms, and the rest runs in place on that one (n, m) result:
+    scikit-learn's ``cdist`` / ``pdist`` + ``squareform``, its constant's
+    ``np.full`` and the product's temporaries were 20 % of a paper-scale
+    dynamics run. The product form loses ~eps·(|u|² + |v|²) to cancellation
+    (absolute, in the exponent), so distances are clipped at 0 and a Gram
+    matrix's diagonal is set to exactly 0, as ``pdist`` gives it.
+    """
+    U = A / np.exp(theta[1:])
+    V = U if B is None else B / np.exp(theta[1:])
+    left = np.empty((len(U), U.shape[1] + 2))
+    right = np.empty((len(V), V.shape[1] + 2))
+    left[:, :-2], right[:, :-2] = U, V
+    left[:, -2] = -0.5 * np.einsum("ij,ij->i", U, U)
+    right[:, -1] = -0.5 * np.einsum("ij,ij->i", V, V)
+    left[:, -1] = right[:, -2] = 1.0
+    K = left @ right.T
+    np.minimum(K, 0.0, out=K)
+    if B is None:
+        K[np.diag_indices_from(K)] = 0.0
+    np.exp(K, out=K)
+    K *= math.exp(theta[0])
+    return K
 
 
 def _check_xy(X, y, estimator: str):
@@ -143,8 +177,12 @@ class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
     Attributes
     ----------
     n_features_in_, n_outputs_ : int
+    kernel_theta_ : ndarray of shape (n_outputs, n_features + 1)
+        Each output's fitted kernel ``c * RBF(l)`` as ``log [c, l_1..l_d]``
+        (scikit-learn's ``theta`` of that kernel); what `predict` evaluates.
     kernels_ : list of kernels
-        Each output's fitted kernel (without the white-noise term).
+        The same kernels as scikit-learn objects (without the white-noise
+        term), for inspection.
     noise_ : ndarray of shape (n_outputs,)
         Each output's fitted noise variance (standardised units).
     n_iter_ : int
@@ -204,6 +242,7 @@ class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
         active = _priority(w, self.n_active, rng)
         d = X.shape[1]
         self.kernels_, self.noise_, alphas, iterations = [], [], [], []
+        self.kernel_theta_ = np.empty((self.n_outputs_, d + 1))
         for j in range(self.n_outputs_):
             theta, n_iter = _fit_kernel(
                 Xs[opt],
@@ -214,14 +253,18 @@ class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
                 int(rng.integers(2**31)),
             )
             iterations.append(n_iter)
-            signal = (
-                ConstantKernel(1.0, _BOUNDS["amplitude"]) * RBF(np.ones(d), _BOUNDS["length"])
-            ).clone_with_theta(theta[:-1])
+            self.kernel_theta_[j] = theta[:-1]
             noise = float(np.exp(theta[-1]))
-            K = signal(Xs[active])
-            K[np.diag_indices_from(K)] += noise / w[active] + 1e-10
-            alphas.append(cho_solve(cho_factor(K, lower=True), Ys[active, j]))
-            self.kernels_.append(signal)
+            K = _ard_kernel(theta[:-1], Xs[active])
+            K[np.diag_indices_from(K)] += noise / w[active] + _GPR_ALPHA
+            alphas.append(cho_solve(cho_factor(K, lower=True, overwrite_a=True), Ys[active, j]))
+            # For inspection only (fit and predict use kernel_theta_): the same kernel as
+            # scikit-learn objects.
+            self.kernels_.append(
+                (
+                    ConstantKernel(1.0, _BOUNDS["amplitude"]) * RBF(np.ones(d), _BOUNDS["length"])
+                ).clone_with_theta(theta[:-1])
+            )
             self.noise_.append(noise)
         self.noise_ = np.array(self.noise_)
         self.n_iter_ = max(iterations, default=0)
@@ -236,8 +279,11 @@ class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
         check_n_features(X, self.n_features_in_, "SubsetGP", "X")
         Xs = (X - self.x_mean_) / self.x_scale_
         out = np.empty((len(X), self.n_outputs_))
-        for j, kernel in enumerate(self.kernels_):
-            out[:, j] = kernel(Xs, self.X_active_) @ self.alpha_[:, j]
+        # Blocks of rows keep the kernel block in cache and the memory bounded at any n.
+        for start in range(0, len(X), _PREDICT_ROWS):
+            block = slice(start, start + _PREDICT_ROWS)
+            for j, theta in enumerate(self.kernel_theta_):
+                out[block, j] = _ard_kernel(theta, Xs[block], self.X_active_) @ self.alpha_[:, j]
         out = out * self.y_scale_ + self.y_mean_
         return out[:, 0] if self._y_1d else out
 

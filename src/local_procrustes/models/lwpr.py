@@ -118,6 +118,13 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
         Outputs are divided by `norm_out` for learning; None means 1.
     n_epochs : int, default=20
         Passes over the data made by :meth:`fit`.
+    max_updates : int or None, default=None
+        A budget of sample presentations for :meth:`fit`: it makes
+        ``min(n_epochs, max(1, max_updates // n_samples))`` whole passes. On
+        large datasets the model stops changing long before `n_epochs` passes
+        (3-DoF arm, 110 000 rows: 5 passes give the model RMSE of 20 to 0.1 %,
+        see BENCHMARKS.md), while small ones still get all of them. None: no
+        budget.
     w_cutoff : float, default=1e-3
         RFs with activation at most `w_cutoff` do not contribute to predictions.
     shuffle : bool, default=True
@@ -196,6 +203,7 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
         norm_in=None,
         norm_out=None,
         n_epochs: int = 20,
+        max_updates: int | None = None,
         w_cutoff: float = 1e-3,
         shuffle: bool = True,
         random_state=None,
@@ -217,6 +225,7 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
         self.norm_in = norm_in
         self.norm_out = norm_out
         self.n_epochs = n_epochs
+        self.max_updates = max_updates
         self.w_cutoff = w_cutoff
         self.shuffle = shuffle
         self.random_state = random_state
@@ -236,6 +245,8 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
         if self.w_cutoff >= 1.0:
             raise ValueError(f"w_cutoff must be < 1; got {self.w_cutoff!r}.")
         check_int(self.n_epochs, "n_epochs", low=1)
+        if self.max_updates is not None:
+            check_int(self.max_updates, "max_updates", low=1)
         for name in ("diag_only", "meta", "update_D", "shuffle"):
             value = getattr(self, name)
             if not isinstance(value, (bool, np.bool_, numbers.Integral)) or value not in (0, 1):
@@ -371,7 +382,8 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
         Y : array-like of shape (n_samples,) or (n_samples, n_outputs)
             Targets; a 1-D `Y` gives 1-D predictions.
         n_epochs : int, optional
-            Overrides the `n_epochs` parameter for this call.
+            Overrides the `n_epochs` parameter for this call (`max_updates`
+            still caps it).
 
         Returns
         -------
@@ -385,6 +397,8 @@ class LWPR(SerializableMixin, RegressorMixin, BaseEstimator):
         Yn = np.ascontiguousarray(Ya / self._norm_out)
         rng = check_random_state(self.random_state)
         n = Xa.shape[0]
+        if self.max_updates is not None:
+            epochs = min(epochs, max(1, self.max_updates // n))
         for _ in range(epochs):
             order = rng.permutation(n) if self.shuffle else np.arange(n)
             self._train(Xn, Yn, order.astype(np.int64), n_passes=epochs)
