@@ -110,6 +110,10 @@ def test_pair_unpaired_writes_one_pair_a_source_row(tmp_path):
     pairs = _pairs(out)
     np.testing.assert_array_equal(pairs[:, 0], np.arange(40))
     assert np.all((pairs[:, 1] >= 0) & (pairs[:, 1] < 50))
+    # Threads of the neighbour queries: the same file.
+    threaded = tmp_path / "p2.csv"
+    assert main([*argv, "--jobs", "2", "-o", str(threaded)]) == 0
+    assert threaded.read_bytes() == out.read_bytes()
 
 
 @pytest.mark.parametrize(

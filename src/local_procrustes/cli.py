@@ -571,7 +571,7 @@ def _pair_rows(args: argparse.Namespace) -> int:
                     "--match is for --by time and --by task; unpaired logs share "
                     "no columns (choose them with --source/--target-columns)"
                 )
-            found = pair_unpaired(Xs, Xt, soft=args.soft, random_state=args.seed)
+            found = pair_unpaired(Xs, Xt, soft=args.soft, n_jobs=args.jobs, random_state=args.seed)
         else:
             match = _match_arg(args.match)
             if match is None:
@@ -680,6 +680,12 @@ def _add_pair_parser(sub) -> None:
     )
     pair.add_argument("--soft", action="store_true", help="unpaired: 5 weighted pairs a row")
     pair.add_argument("--seed", type=_non_negative_int, default=0, help="unpaired: random_state")
+    pair.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=1,
+        help="unpaired: threads of the nearest-neighbour queries (the pairs do not depend on it)",
+    )
     pair.set_defaults(func=_pair_rows)
 
 

@@ -76,8 +76,24 @@ def test_soft_pairs_sum_to_one_and_are_deterministic(planted):
     np.testing.assert_array_equal(a.confidence, b.confidence)
 
 
+def test_threads_do_not_change_the_pairs(planted):
+    # Each nearest-neighbour query is independent of the others, so threads split the
+    # queries without changing any of them: the pairs and confidences are the same bits.
+    X, Y, _ = planted
+    one = pair_unpaired(X, Y, mappings=Procrustes(), soft=True, n_neighbors=3, random_state=2)
+    two = pair_unpaired(
+        X, Y, mappings=Procrustes(), soft=True, n_neighbors=3, n_jobs=2, random_state=2
+    )
+    np.testing.assert_array_equal(one.source_index, two.source_index)
+    np.testing.assert_array_equal(one.target_index, two.target_index)
+    np.testing.assert_array_equal(one.confidence, two.confidence)
+
+
 def test_bad_input(planted):
     X, Y, _ = planted
+    for n_jobs, error in ((0, ValueError), (-2, ValueError), (1.5, TypeError)):
+        with pytest.raises(error, match="n_jobs"):
+            pair_unpaired(X, Y, n_jobs=n_jobs)
     with pytest.raises(TypeError, match="every mapping"):
         pair_unpaired(X, Y, mappings=[object()])
     with pytest.raises(ValueError, match="matching"):

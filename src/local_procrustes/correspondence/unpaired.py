@@ -171,9 +171,10 @@ def _gromov(As, ps, At, pt, G0, max_iter: int) -> tuple[np.ndarray, float]:
 class _Matcher:
     """Matches mapped source rows to target rows: nearest neighbours or one-to-one assignment."""
 
-    def __init__(self, target: _Cloud, matching: str, n_source: int) -> None:
+    def __init__(self, target: _Cloud, matching: str, n_source: int, workers: int = 1) -> None:
         self.target = target
         self.matching = matching
+        self.workers = workers
         if matching == "assignment" and n_source * target.Z.shape[0] > _MAX_ASSIGNMENT_CELLS:
             raise ValueError(
                 f"matching='assignment' solves a dense {n_source} x {target.Z.shape[0]} "
@@ -193,12 +194,12 @@ class _Matcher:
             d2 = np.full(Y_std.shape[0], np.inf)
             d2[rows] = cost[rows, cols]
             return j, d2
-        d, j = self.target.tree.query(Y_std)
+        d, j = self.target.tree.query(Y_std, workers=self.workers)
         return j.astype(np.intp), d**2
 
     def reverse(self, Y_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest mapped source row of every target row and the squared distances."""
-        d, i = cKDTree(Y_std).query(self.target.Z)
+        d, i = cKDTree(Y_std).query(self.target.Z, workers=self.workers)
         return i.astype(np.intp), d**2
 
 
@@ -312,6 +313,7 @@ def pair_unpaired(
     max_fit_rows: int | None = 2000,
     gw_max_iter: int = 200,
     fit_matches: str = "all",
+    n_jobs: int | None = None,
     random_state=None,
 ) -> Correspondences:
     """Pair the rows of two unpaired clouds: Gromov–Wasserstein, then mapping refinement.
@@ -365,6 +367,10 @@ def pair_unpaired(
         flexible last stage (e.g. a GP) is not fitted on the matches most
         likely wrong. Measured no better on the paper's arms
         (BENCHMARKS.md, "Correspondences").
+    n_jobs : int or None, default=None
+        Threads of the nearest-neighbour queries (SciPy's ``cKDTree.query``
+        ``workers``), two thirds of the time of a 10 000 x 10 000 pairing;
+        None: 1, -1: every core. The results do not depend on it.
     random_state : int, RandomState, Generator or None
 
     Returns
@@ -389,11 +395,17 @@ def pair_unpaired(
     check_int(max_fit_rows, "max_fit_rows", low=2, allow_none=True)
     check_int(gw_max_iter, "gw_max_iter", low=1)
     check_choice(fit_matches, "fit_matches", ("all", "mutual"))
+    check_int(n_jobs, "n_jobs", low=-1, allow_none=True)
+    if n_jobs == 0:
+        raise ValueError(
+            "n_jobs must be None, -1 (every core) or a positive number of threads; got 0"
+        )
+    workers = 1 if n_jobs is None else n_jobs
     if not isinstance(soft, bool | np.bool_):
         raise TypeError(f"soft must be True or False; got {soft!r}")
     rng = np.random.default_rng(check_random_state(random_state).randint(2**31 - 1))
     source, target = _Cloud(Xs), _Cloud(Xt)
-    matcher = _Matcher(target, matching, Xs.shape[0])
+    matcher = _Matcher(target, matching, Xs.shape[0], workers)
     n_s = Xs.shape[0]
     if max_fit_rows is None or max_fit_rows >= n_s:
         fit_rows = np.arange(n_s)
@@ -413,7 +425,7 @@ def pair_unpaired(
     # ~0.4 s, 49 of them would dominate); GW results and guesses are screened together and
     # the `_KEEP` best are refined on all rows.
     small_s, small_t = _subsample(source, rng), _subsample(target, rng)
-    small_matcher = _Matcher(small_t, "nearest", small_s.X.shape[0])
+    small_matcher = _Matcher(small_t, "nearest", small_s.X.shape[0], workers)
     small_rows = np.arange(small_s.X.shape[0])
 
     def anchor_pairs(G):
@@ -485,7 +497,7 @@ def pair_unpaired(
 
     Y = target.standardise(_predict(est, Xs, Xt.shape[1]))
     k = min(n_neighbors, Xt.shape[0])
-    d, nn = target.tree.query(Y, k=k)
+    d, nn = target.tree.query(Y, k=k, workers=workers)
     d, nn = d.reshape(n_s, k), nn.reshape(n_s, k)
     sigma2 = max(float(np.median(d[:, 0] ** 2)), 1e-300)
     logits = -0.5 * d**2 / sigma2

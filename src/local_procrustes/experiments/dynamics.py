@@ -60,7 +60,7 @@ from ..transfer import make_mapping
 from ._common import Claim, pyplot, save_figure, select, sub_seeds, to_float
 
 NAME = "dynamics"
-RUN_COST = 1000
+RUN_COST = 650
 """CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
 PAIRS = {"ur5_ur10": ("ur5", "ur10"), "panda_ur5": ("panda", "ur5"), "ur3_ur10": ("ur3", "ur10")}
 _REACH_SCALE = {"ur3_ur10": 0.5}
