@@ -243,14 +243,19 @@ def test_chunked_row_scan_equals_the_plain_loop():
     from local_procrustes.local import _kernels
 
     @numba.njit
+    def plain_top(log_p, i):
+        top = -np.inf
+        for k in range(log_p.shape[1]):
+            if log_p[i, k] > top:
+                top = log_p[i, k]
+        return top
+
+    @numba.njit
     def plain_log_normaliser(log_p):
         n, K = log_p.shape
         out = np.empty(n)
         for i in range(n):
-            top = -np.inf
-            for k in range(K):
-                if log_p[i, k] > top:
-                    top = log_p[i, k]
+            top = plain_top(log_p, i)
             total = 0.0
             for k in range(K):
                 a = log_p[i, k] - top
@@ -264,10 +269,7 @@ def test_chunked_row_scan_equals_the_plain_loop():
         n, n_s = X.shape
         K, n_t, _ = coef.shape
         for i in range(n):
-            top = -np.inf
-            for k in range(K):
-                if log_p[i, k] > top:
-                    top = log_p[i, k]
+            top = plain_top(log_p, i)
             total = 0.0
             out[i] = 0.0
             for k in range(K):

@@ -153,14 +153,14 @@ def _auto_windows(X: np.ndarray) -> list[int]:
     if not grid:
         return windows
     inner = slice(grid[-1] // 2, n - grid[-1] // 2)
+    centre_weights = [float(savgol_coeffs(w, _SMOOTH_ORDER)[w // 2]) for w in grid]
     for c in range(m):
         s2 = float(sigma[c]) ** 2
         if sigma[c] <= v:
             continue
         best = s2  # w = 1: r = 0, c0 = 1
-        for w in grid:
+        for w, c0 in zip(grid, centre_weights, strict=True):
             r = X[:, c] - savgol_filter(X[:, c], w, _SMOOTH_ORDER)
-            c0 = float(savgol_coeffs(w, _SMOOTH_ORDER)[w // 2])
             mse = float(np.mean(r[inner] ** 2)) - s2 + 2.0 * s2 * c0
             if mse < best:
                 best, windows[c] = mse, w
@@ -177,7 +177,8 @@ def _smooth_columns(X: np.ndarray, windows: list[int]) -> np.ndarray:
     return out
 
 
-def _smoothing_windows(smooth, n: int, m: int, X: np.ndarray) -> list[int]:
+def _smoothing_windows(smooth, X: np.ndarray) -> list[int]:
+    n, m = X.shape
     if smooth is None:
         return [1] * m
     if isinstance(smooth, str):
@@ -454,8 +455,8 @@ def pair_by_time(
     Ss, Ts = _standardise_jointly(S, T)
     n_s, n_t = S.shape[0], T.shape[0]
     # Only the signals that find the alignment are smoothed; the rows stay the raw ones.
-    windows_s = _smoothing_windows(smooth, n_s, S.shape[1], Ss)
-    windows_t = _smoothing_windows(smooth, n_t, T.shape[1], Ts)
+    windows_s = _smoothing_windows(smooth, Ss)
+    windows_t = _smoothing_windows(smooth, Ts)
     Ss, Ts = _smooth_columns(Ss, windows_s), _smooth_columns(Ts, windows_t)
     kwargs: dict = {"use_c": True}
     if window is not None:

@@ -244,6 +244,18 @@ def _residual_rows(Z: np.ndarray, nominal: RigidBodyModel, n: int) -> np.ndarray
     return np.hstack([X, T - nominal(X)])
 
 
+def _paths(config: Config, n: int, rate: float, scale: float, seed: int):
+    """The first `n` task paths of the experiment's draw, sampled at `rate`."""
+    return task_paths(
+        n,
+        duration=config.duration,
+        rate=rate,
+        amplitude=config.amplitude * scale,
+        rotation_amplitude=config.rotation_amplitude * scale,
+        random_state=seed,
+    )
+
+
 def _pair_rows(pair: str, config: Config, seed: int) -> list[dict]:
     seeds = sub_seeds(seed, 8)
     source, target = arms(
@@ -251,13 +263,8 @@ def _pair_rows(pair: str, config: Config, seed: int) -> list[dict]:
     )
     ns, nt = source.n_joints, target.n_joints
     scale = _REACH_SCALE.get(pair, 1.0)
-    paths = task_paths(
-        config.n_pair_paths + config.n_source_paths,
-        duration=config.duration,
-        rate=config.rate,
-        amplitude=config.amplitude * scale,
-        rotation_amplitude=config.rotation_amplitude * scale,
-        random_state=seeds[1],
+    paths = _paths(
+        config, config.n_pair_paths + config.n_source_paths, config.rate, scale, seeds[1]
     )
     pair_paths, source_paths = paths[: config.n_pair_paths], paths[config.n_pair_paths :]
     Zs_pool, Zt_pool, _ = paired_rows(
@@ -378,13 +385,8 @@ def _feasible_reference(config: Config, target: ArmDynamics, scale: float, seed:
     model drives the simulated arm unstable (seen on Panda -> UR5), and the path tests no
     model. Such a path is skipped; (None, -1) when no held-out path is feasible.
     """
-    fine = task_paths(
-        config.n_pair_paths + config.n_test_paths,
-        duration=config.duration,
-        rate=config.control_rate,
-        amplitude=config.amplitude * scale,
-        rotation_amplitude=config.rotation_amplitude * scale,
-        random_state=seed,
+    fine = _paths(
+        config, config.n_pair_paths + config.n_test_paths, config.control_rate, scale, seed
     )[config.n_pair_paths :]
     for index, path in enumerate(fine):
         reference = track_path(target, path, rate=config.control_rate)
