@@ -116,6 +116,35 @@ def test_pair_unpaired_writes_one_pair_a_source_row(tmp_path):
     assert threaded.read_bytes() == out.read_bytes()
 
 
+def test_pair_unpaired_warns_of_a_mirror_and_writes_either_alignment(tmp_path, capsys):
+    # Rows and their mirror images (c -> -c), and an affine copy: two alignments fit
+    # exactly. The command says so on stderr (exit 0) and --alignment writes the other.
+    rng = np.random.default_rng(4)
+    u = rng.uniform(size=60)
+    half = np.column_stack([2 * u**2, 0.5 * rng.uniform(-1, 1, 60) + 1.2 * u**4, 0.05 + u])
+    X = np.vstack([half, half * [1.0, 1.0, -1.0]])
+    write_table(tmp_path / "s.csv", X, ["a", "b", "c"])
+    write_table(
+        tmp_path / "t.csv",
+        X[rng.permutation(120)] @ [[0.5, 0, 1], [0, 2, 0], [1, 0, 0]],
+        ["d", "e", "f"],
+    )
+    argv = ["pair", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), "--by", "unpaired"]
+    assert main([*argv, "-o", str(tmp_path / "p0.csv")]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("lpa pair: warning: ") and err.count("\n") == 1
+    other = err.split("--alignment ")[1].split()[0]
+    assert main([*argv, "--alignment", other, "-o", str(tmp_path / "p1.csv")]) == 0
+    assert "--alignment 0" in capsys.readouterr().err
+    p0, p1 = _pairs(tmp_path / "p0.csv"), _pairs(tmp_path / "p1.csv")
+    np.testing.assert_array_equal(p0[:, 0], p1[:, 0])
+    assert np.all(p0[:, 1] != p1[:, 1])  # no row of c = 0: every row pairs differently
+    assert main([*argv, "--alignment", "3", "-o", str(tmp_path / "p3.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("lpa pair: ") and "alignment" in err and err.count("\n") == 1
+    assert not (tmp_path / "p3.csv").exists()
+
+
 @pytest.mark.parametrize(
     ("extra", "message"),
     [

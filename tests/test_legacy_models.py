@@ -26,6 +26,22 @@ NAMES = sorted(
 RTOL = 1e-12
 
 
+def _density_tolerance(model: LocalProcrustes) -> float:
+    """Rounding bound of the mixture's log-densities, relative to their largest magnitude.
+
+    A log-density goes through a Cholesky solve with each covariance: backward stable, so
+    its rounding error is about kappa * eps of the terms it sums (kappa the condition
+    number), whatever the result; terms and results are of the size of the largest
+    log-density, and the few orders in which BLAS may sum them (CPU, library version) move
+    it by a few such errors (10x margin). The responsibilities are exponentials of
+    differences of log-densities, so their absolute error is bounded by the same.
+    These models' kappa reaches 4.6e4 (a bound near 1e-10): still 1e4 times below any
+    change of clustering.
+    """
+    kappa = float(np.max(np.linalg.cond(model.gmm_.covariances_)))
+    return max(RTOL, 10.0 * kappa * np.finfo(np.float64).eps)
+
+
 def test_every_class_has_a_legacy_file():
     classes = {type(load(DATA / f"legacy_{name}.npz")).__name__ for name in NAMES}
     assert classes == {"Procrustes", "LocalProcrustes", "LWPR"}
@@ -37,11 +53,11 @@ def test_legacy_model_predicts_as_saved(name):
     X = EXPECTED["query_joints" if name == "lwpr" else "query_source"]
     np.testing.assert_allclose(model.predict(X), EXPECTED[f"{name}.predict"], rtol=RTOL, atol=0)
     if isinstance(model, LocalProcrustes):
+        expected = EXPECTED[f"{name}.score_samples"]
+        tol = _density_tolerance(model) * np.abs(expected).max()
+        np.testing.assert_allclose(model.score_samples(X), expected, rtol=0, atol=tol)
         np.testing.assert_allclose(
-            model.score_samples(X), EXPECTED[f"{name}.score_samples"], rtol=RTOL, atol=0
-        )
-        np.testing.assert_allclose(
-            model.responsibilities(X), EXPECTED[f"{name}.responsibilities"], rtol=RTOL, atol=1e-300
+            model.responsibilities(X), EXPECTED[f"{name}.responsibilities"], rtol=0, atol=tol
         )
 
 

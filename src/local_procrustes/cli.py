@@ -571,7 +571,14 @@ def _pair_rows(args: argparse.Namespace) -> int:
                     "--match is for --by time and --by task; unpaired logs share "
                     "no columns (choose them with --source/--target-columns)"
                 )
-            found = pair_unpaired(Xs, Xt, soft=args.soft, n_jobs=args.jobs, random_state=args.seed)
+            found = pair_unpaired(
+                Xs,
+                Xt,
+                soft=args.soft,
+                alignment=args.alignment,
+                n_jobs=args.jobs,
+                random_state=args.seed,
+            )
         else:
             match = _match_arg(args.match)
             if match is None:
@@ -604,6 +611,14 @@ def _pair_rows(args: argparse.Namespace) -> int:
         write_table(args.output, found.as_table(), found.table_columns)
     except (OSError, ValueError, TypeError) as err:
         return _model_error("pair", err)
+    others = found.info.get("ambiguous") or []
+    if others:
+        print(
+            "lpa pair: warning: the two clouds fit another alignment as well, which pairs the "
+            "rows differently (a symmetry of the workspace?); these pairs may be its mirror "
+            f"image: --alignment {others[0]} writes it",
+            file=sys.stderr,
+        )
     print(
         f"{len(found)} pairs ({args.by}): {found.fraction_source:.1%} of the {found.n_source} "
         f"source rows and {found.fraction_target:.1%} of the {found.n_target} target rows "
@@ -680,6 +695,13 @@ def _add_pair_parser(sub) -> None:
     )
     pair.add_argument("--soft", action="store_true", help="unpaired: 5 weighted pairs a row")
     pair.add_argument("--seed", type=_non_negative_int, default=0, help="unpaired: random_state")
+    pair.add_argument(
+        "--alignment",
+        type=_non_negative_int,
+        default=0,
+        help="unpaired: which refined alignment to continue, in order of residual (0: the "
+        "best; 1: the other one when a warning says two fit as well)",
+    )
     pair.add_argument(
         "--jobs",
         type=_positive_int,

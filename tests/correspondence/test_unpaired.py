@@ -1,4 +1,4 @@
-"""pair_unpaired: a permuted affine copy of a cloud is matched back exactly."""
+"""pair_unpaired: a permuted affine copy of a cloud is matched back exactly; ties are flagged."""
 
 import numpy as np
 import pytest
@@ -38,6 +38,39 @@ def test_permuted_affine_copy_is_recovered(planted):
     assert found.fraction_source == 1.0 and found.fraction_target == 1.0
     assert found.info["stages"][0]["converged"]
     assert np.all((found.confidence > 0) & (found.confidence <= 1))
+
+
+def test_an_asymmetric_cloud_is_not_ambiguous(planted):
+    # The planted map fits exactly; every other alignment of a cloud without symmetry
+    # leaves a residual far above it, so nothing ties.
+    X, Y, _ = planted
+    found = pair_unpaired(X, Y, mappings=Procrustes(), random_state=0)
+    assert found.info["ambiguous"] == []
+    alts = found.info["alternatives"]
+    assert len(alts) == 2 and sorted(a["alignment"] for a in alts) == [1, 2]
+    assert all(a["residual"] > 1e3 * found.info["stages"][0]["residual"] for a in alts)
+
+
+def test_a_mirror_symmetric_cloud_is_ambiguous_and_both_alignments_are_given():
+    # Rows and their mirror images z2 -> -z2: the affine copy is matched exactly by the
+    # planted map and by the planted map after the mirror, two different correspondences
+    # that the clouds cannot tell apart. The tie is flagged, and `alignment` gives each.
+    rng = np.random.default_rng(4)
+    half = _asymmetric_cloud(80, rng)
+    half[:, 2] = np.abs(half[:, 2]) + 0.05
+    X = np.vstack([half, half * [1.0, 1.0, -1.0]])
+    A = np.array([[0.5, 0.1, 0.0], [0.0, 2.0, 0.3], [0.2, 0.0, -1.0], [1.0, 1.0, 1.0]])
+    perm = rng.permutation(160)
+    Y = (X @ A.T + [1.0, -2.0, 0.5, 3.0])[perm]
+    truth = np.argsort(perm)
+    mirror = np.concatenate([np.arange(80, 160), np.arange(80)])  # row of each row's image
+    found = pair_unpaired(X, Y, mappings=Procrustes(), random_state=0)
+    assert len(found.info["ambiguous"]) == 1
+    other = found.info["ambiguous"][0]
+    flipped = pair_unpaired(X, Y, mappings=Procrustes(), alignment=other, random_state=0)
+    assert flipped.info["ambiguous"] == [0]
+    got = {tuple(f.target_index[np.argsort(f.source_index)]) for f in (found, flipped)}
+    assert got == {tuple(truth), tuple(truth[mirror])}
 
 
 def test_any_estimator_and_assignment(planted):
@@ -104,3 +137,6 @@ def test_bad_input(planted):
         pair_unpaired(X, Y, fit_matches="best")
     with pytest.raises(TypeError, match="soft"):
         pair_unpaired(X, Y, soft="yes")
+    for alignment, error in ((-1, ValueError), (3, ValueError), (0.5, TypeError)):
+        with pytest.raises(error, match="alignment"):
+            pair_unpaired(X, Y, alignment=alignment)

@@ -20,42 +20,51 @@ of rows in different spaces. The pairing has two steps.
    mapped space, and the mapping is refitted on the new matches, until the
    matches stop changing (an ICP-style alternation; each nearest-neighbour
    step is O(n log n) with a k-d tree). The stages run in turn (default PA,
-   then LPA), each from the previous stage's matches. The distinct GW
-   couplings are screened by five rounds of the first stage on at most 1500
-   rows a side, the three best are refined on all rows, and the one whose
-   first stage leaves the smallest symmetric residual (mean squared distance of every
-   mapped source row to its nearest target row and of every target row to its
-   nearest mapped source row) is kept.
+   then LPA), each from the previous stage's matches. The guesses, then the GW
+   couplings, are screened by five rounds of the first stage on at most 1500
+   rows a side; GW runs from the four best guesses and the three best starts
+   are refined on all rows, the best of each basin first (a start whose map
+   lies within 0.25 target standard deviations, RMS a column, of a better one's
+   is taken only if too few others are left). The refined alignment whose
+   first stage leaves the smallest symmetric residual (mean squared distance of
+   every mapped source row to its nearest target row and of every target row to
+   its nearest mapped source row) is kept (``alignment`` picks another).
 
-What it cannot resolve. Whatever cannot be told from the shapes of the two
-clouds: a workspace with a symmetry (a mirror plane, a rotation, a joint
-range symmetric about its middle) has several alignments that fit the clouds
-equally well, and the one kept may be the mirror image of the truth; the
-residual that picks a start is the same for all of them, so the choice
-between them is arbitrary. Clouds that sample different parts of the two
-workspaces (one robot explored a corner the other never visited) bias the
-alignment towards matching the densities rather than the robots. The
-alternation is a local search (like ICP): a wrong match on a row of high
-leverage (far out in a heavy-tailed cloud) can bend the map just enough to
-keep itself wrong; fits leave out matches more than 3x the median distance
-away, which removes gross mismatches but not these. A flexible mapping can
-overlay two clouds in many ways that are not the robots' correspondence, so
-the residual the alternation lowers does not identify the true map: on the
-paper's 2-link arms (1000 rows a cloud) an LPA fitted on true pairs leaves a
-residual of 0.015 (standardised units), a map the alternation found with an
-error of 12 cm only 0.010, so the refinement cannot be trusted to approach
-the true map once the mapping is flexible. For the same reason a
-GP-corrected last stage (:class:`~local_procrustes.mappings.LocalGPMapping`
-on a PA base) or :class:`~local_procrustes.mappings.AutoMapping` does not
-help: measured on the 2-link and 3-DoF arms at 1000 rows a cloud, it lowers
-the residual by 10–60 % and leaves the mapping error within ±10 % of the
-PA/LPA refinement, whether fitted on every match, on the mutual nearest
-neighbours only (``fit_matches='mutual'``) or on annealed soft matches,
-at 3–8x the time; so it is not a default stage (pass it in `mappings`).
-And with
-independent samples no matching pairs a row with its true partner, only with
-a nearby row: the best hard matching (each source row with the target row
-nearest its true image) is as far as it can go.
+What it cannot resolve. Two unpaired logs are two independent clouds: their law
+depends on each robot's distribution of rows, never on which row corresponds to which.
+Every map that carries the source cloud's distribution onto the target's is therefore as
+consistent with the data as the robots' correspondence, and no method fed only the two
+clouds can tell them apart (BENCHMARKS.md, "Unpaired: identifiability"):
+
+- *Exact symmetries*: a workspace with a mirror plane, a rotation, a joint range
+  symmetric about its middle has several alignments that fit equally well. On the
+  paper's 3-DoF arms (θ1 in [-π/2, π/2]) the mirror image θ1 -> -θ1 fits within 5 % of
+  the truth and is the one kept in 7 of 10 runs. The alignments refined in the first
+  stage are screened to differ from one another, so such a tie shows:
+  ``info['ambiguous']`` names the other one (10 of 10 runs there, never on the 2-link
+  arms), and ``alignment`` continues from it.
+- *Continuous families*: any re-parametrisation of the sampled region that keeps its
+  density. A joint box sampled uniformly always has them (swirls: flows of
+  divergence-free fields tangent to its faces), and no residual or flag can see them.
+  On the paper's 2-link arms one that moves the joints by 0.012–0.05 rad on average
+  already puts a map 2x the oracle matching's error (below) out of reach in one of the
+  two worlds it makes indistinguishable; the alternation stops 0.05–0.11 rad off.
+- *What follows for the refinement*: the residual it lowers does not identify the true
+  map once the mapping is flexible: an LPA fitted on true pairs of the 2-link arms
+  (1000 rows a cloud) leaves 0.015 (standardised units), a map 12 cm off only 0.010. A
+  GP-corrected last stage (:class:`~local_procrustes.mappings.LocalGPMapping` on a PA
+  base) or :class:`~local_procrustes.mappings.AutoMapping` overlays the clouds more
+  closely (residual 10–60 % lower) and leaves the mapping error within ±10 %, whether
+  fitted on every match, on mutual nearest neighbours only (``fit_matches='mutual'``) or
+  on annealed soft matches, at 3–8x the time; so it is not a default stage.
+- *Others*: clouds that sample different parts of the two workspaces (one robot explored
+  a corner the other never visited) bias the alignment towards matching densities rather
+  than robots. The alternation is a local search (like ICP): a wrong match on a row of
+  high leverage can bend the map just enough to keep itself wrong; fits leave out matches
+  more than 3x the median distance away, which removes gross mismatches but not these.
+  And with independent samples no matching pairs a row with its true partner, only with
+  a nearby row: the best hard matching (each source row with the target row nearest its
+  true image, the "oracle") is as far as any pairing can go.
 """
 
 from __future__ import annotations
@@ -86,6 +95,15 @@ _SCREEN_ROWS = 1500
 _SCREEN_ITER = 5
 _KEEP = 3
 _GW_STARTS = 4
+# An alignment not kept whose residual is within this fraction of the kept one's and whose
+# map puts rows this many standard deviations (RMS a column) away makes the choice a coin
+# toss between different correspondences: info["ambiguous"] (BENCHMARKS.md, "Unpaired:
+# identifiability").
+_AMBIGUOUS_RESIDUAL = 0.10
+_AMBIGUOUS_SPREAD = 0.5
+# Residuals this small (squared standardised units: rows 3e-5 standard deviations apart)
+# are exact fits: two of them tie whatever their ratio of rounding errors.
+_EXACT_RESIDUAL = 1e-9
 
 
 class _Cloud:
@@ -293,6 +311,59 @@ def _refine(
     return est, (j, rev_i, d2, r2), residual, n_iter, converged
 
 
+def _distinct_best(scored: list[tuple[float, np.ndarray]], k: int) -> list[int]:
+    """Indices of `k` of the screened maps ``(residual, images)``: the best of each basin first.
+
+    In order of residual, a map is taken if its images are at least half `_AMBIGUOUS_SPREAD`
+    (RMS a column) from those of every map taken; the places left are filled with the best
+    of the rest. Several starts often reach one basin, and keeping only its best maps would
+    leave a second, as good basin (a mirror image) out of the refinement, and out of
+    ``info['alternatives']``.
+    """
+    order = sorted(range(len(scored)), key=lambda i: scored[i][0])
+    taken: list[int] = []
+    for i in order:
+        if len(taken) == k:
+            break
+        if all(
+            np.sqrt(np.mean((scored[i][1] - scored[t][1]) ** 2)) >= 0.5 * _AMBIGUOUS_SPREAD
+            for t in taken
+        ):
+            taken.append(i)
+    taken += [i for i in order if i not in taken][: k - len(taken)]
+    return taken
+
+
+def _alternatives(
+    refined: list, by_residual: list[int], kept: int, X_check: np.ndarray, target: _Cloud
+) -> list[dict]:
+    """How the refined first-stage maps that were not kept compare with the one kept.
+
+    ``alignment``: the value of `alignment` that keeps it; ``residual_ratio``: its
+    residual over the kept one's; ``disagreement``: the RMS, per target column in the
+    target's standard deviations, of the distance between the two maps' images of the
+    `X_check` rows (0: the same map; about 1.4: unrelated).
+    """
+    width = target.X.shape[1]
+    Y_kept = target.standardise(_predict(refined[kept][0], X_check, width))
+    out = []
+    for rank, i in enumerate(by_residual):
+        if i == kept:
+            continue
+        est, residual = refined[i][0], refined[i][2]
+        Y = target.standardise(_predict(est, X_check, width))
+        out.append(
+            {
+                "alignment": rank,
+                "start": int(refined[i][-1]),
+                "residual": float(residual),
+                "residual_ratio": float(residual / max(refined[kept][2], 1e-300)),
+                "disagreement": float(np.sqrt(np.mean((Y - Y_kept) ** 2))),
+            }
+        )
+    return out
+
+
 def _inliers(d2: np.ndarray) -> np.ndarray:
     """Matches within 3x the median distance (9x in squared distance)."""
     finite = np.isfinite(d2)
@@ -313,6 +384,7 @@ def pair_unpaired(
     max_fit_rows: int | None = 2000,
     gw_max_iter: int = 200,
     fit_matches: str = "all",
+    alignment: int = 0,
     n_jobs: int | None = None,
     random_state=None,
 ) -> Correspondences:
@@ -367,6 +439,13 @@ def pair_unpaired(
         flexible last stage (e.g. a GP) is not fitted on the matches most
         likely wrong. Measured no better on the paper's arms
         (BENCHMARKS.md, "Correspondences").
+    alignment : int, default=0
+        Which of the refined first-stage alignments the later stages continue from,
+        in order of residual: 0 the lowest. They are screened to differ from one
+        another where the starts allow (``info['alternatives']``). When
+        ``info['ambiguous']`` names others, each fits as well and maps the rows
+        differently (on the 3-DoF arms, the mirror image): which one is the robots'
+        correspondence only outside knowledge can say, e.g. a few poses paired by hand.
     n_jobs : int or None, default=None
         Threads of the nearest-neighbour queries (SciPy's ``cKDTree.query``
         ``workers``), two thirds of the time of a 10 000 x 10 000 pairing;
@@ -380,9 +459,20 @@ def pair_unpaired(
         pair among the source row's `n_neighbors` nearest target rows in the
         final mapped space, ``exp(-d²/2σ²)`` normalised, with σ² the median
         squared matching distance: near 1 when one target row is much closer
-        than the rest, ``1 / n_neighbors`` when they are all alike. ``info``:
-        per stage ``iterations``, ``converged`` and ``residual``;
-        ``gw_distances`` of every start, the chosen ``start``; ``seconds``.
+        than the rest, ``1 / n_neighbors`` when they are all alike. The
+        confidence says how sure the match is *given* the alignment, never
+        whether the alignment is the robots' correspondence (see
+        ``ambiguous``). ``info``: per stage ``iterations``, ``converged`` and
+        ``residual``; ``gw_distances`` of every start, the chosen ``start``;
+        ``alternatives``: the other refined first-stage alignments, each with
+        its ``residual``, ``residual_ratio`` (over the kept one's) and
+        ``disagreement`` (RMS distance between the two maps' images of the
+        source rows, per target column in target standard deviations: 0 the
+        same map, about 1.4 unrelated ones) and the ``alignment`` value that
+        keeps it; ``ambiguous``: the ``alignment`` values of those that fit
+        within 10 % of the kept residual with a disagreement of 0.5 or more
+        (the two clouds cannot choose between these correspondences; empty when
+        none); ``seconds``.
     """
     t0 = time.perf_counter()
     Xs = as_2d_float(X_source, "X_source", min_rows=2)
@@ -395,6 +485,11 @@ def pair_unpaired(
     check_int(max_fit_rows, "max_fit_rows", low=2, allow_none=True)
     check_int(gw_max_iter, "gw_max_iter", low=1)
     check_choice(fit_matches, "fit_matches", ("all", "mutual"))
+    check_int(alignment, "alignment", low=0)
+    if alignment >= _KEEP:
+        raise ValueError(
+            f"alignment must be 0 to {_KEEP - 1} ({_KEEP} are refined); got {alignment}"
+        )
     check_int(n_jobs, "n_jobs", low=-1, allow_none=True)
     if n_jobs == 0:
         raise ValueError(
@@ -433,8 +528,8 @@ def pair_unpaired(
         ok = mass > 0
         return As_raw[ok], (G[ok] @ At_raw) / mass[ok, None]
 
-    def screen(pairs) -> float:
-        *_, residual, _, _ = _refine(
+    def screen(pairs) -> tuple[float, np.ndarray]:
+        est, *_, residual, _, _ = _refine(
             clone(stages[0]),
             small_s,
             small_t,
@@ -444,27 +539,44 @@ def pair_unpaired(
             None,
             _SCREEN_ITER,
         )
-        return residual
+        return residual, small_t.standardise(_predict(est, small_s.X, Xt.shape[1]))
 
     guesses = _starting_couplings(As, ps, At, pt, n_axes)
     independent, guesses = guesses[0], guesses[1:]
-    ranked = sorted(range(len(guesses)), key=lambda k: screen(anchor_pairs(guesses[k])))
-    gw_from = [independent] + [guesses[k] for k in ranked[:_GW_STARTS]]
-    starts = [anchor_pairs(guesses[k]) for k in ranked[:_GW_STARTS]]
+    picked = _distinct_best([screen(anchor_pairs(G)) for G in guesses], _GW_STARTS)
+    gw_from = [independent] + [guesses[k] for k in picked]
+    starts = [anchor_pairs(guesses[k]) for k in picked]
     gw_distances = []
     for G0 in gw_from:
         G, gw = _gromov(As, ps, At, pt, G0, gw_max_iter)
         gw_distances.append(gw)
         starts.append(anchor_pairs(G))
-    screened = sorted((screen(pairs), k) for k, pairs in enumerate(starts))
-    best = None
-    for _, k in sorted(screened)[:_KEEP]:
-        est, matches, residual, n_iter, conv = _refine(
-            clone(stages[0]), source, target, matcher, fit_rows, starts[k], None, max_iter
+    screened = _distinct_best([screen(pairs) for pairs in starts], _KEEP)
+    refined = [
+        (
+            *_refine(
+                clone(stages[0]), source, target, matcher, fit_rows, starts[k], None, max_iter
+            ),
+            k,
         )
-        if best is None or residual < best[2]:
-            best = (est, matches, residual, n_iter, conv, k)
-    est, matches, residual, n_iter, conv, start = best
+        for k in screened
+    ]
+    by_residual = sorted(range(len(refined)), key=lambda i: refined[i][2])
+    if alignment >= len(by_residual):
+        raise ValueError(
+            f"alignment={alignment} asks for the alignment ranked {alignment + 1} in residual, "
+            f"but only {len(by_residual)} were refined (alignment is 0 to "
+            f"{len(by_residual) - 1})"
+        )
+    kept = by_residual[alignment]
+    est, matches, residual, n_iter, conv, start = refined[kept]
+    alternatives = _alternatives(refined, by_residual, kept, source.X[fit_rows], target)
+    ambiguous = [
+        alt["alignment"]
+        for alt in alternatives
+        if alt["residual"] <= (1.0 + _AMBIGUOUS_RESIDUAL) * residual + _EXACT_RESIDUAL
+        and alt["disagreement"] >= _AMBIGUOUS_SPREAD
+    ]
     t_first = time.perf_counter()
     stage_info = [
         {
@@ -516,6 +628,8 @@ def pair_unpaired(
         src, tgt, conf = np.arange(n_s), nn[:, 0], weights[:, 0]
     info = {
         "stages": stage_info,
+        "alternatives": alternatives,
+        "ambiguous": ambiguous,
         "gw_distances": gw_distances,
         "n_guesses": len(guesses) + 1,
         "start": int(start),

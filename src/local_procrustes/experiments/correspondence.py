@@ -55,7 +55,8 @@ Columns: ``mapping_rmse`` (all target columns), ``mapping_rmse_x``
 (end effector), ``share_correct`` (found pairs whose target row lies within
 ``tol`` of the true image of the source row, end-effector distance; for
 ``task`` the planted partner itself), ``pair_seconds`` (wall clock of the
-pairing; the one column the seed does not decide).
+pairing; the one column the seed does not decide), ``ambiguous`` (``unpaired``: 1 when
+another alignment fits the clouds as well and maps them differently).
 """
 
 from __future__ import annotations
@@ -368,6 +369,9 @@ def _case(setup, pairing, n, noise, config, arms, seed):
         Ze_s, Ze_t = paired_samples(source, target, config.n_eval, random_state=rng)
         found_s, found_t = found.take(Ls, Lt)
         info["stage_iterations"] = ";".join(str(st["iterations"]) for st in found.info["stages"])
+        # 1: another alignment fits as well and maps differently (a symmetry the clouds
+        # cannot break; pair_unpaired's docs).
+        info["ambiguous"] = float(bool(found.info["ambiguous"]))
     rows = []
     common = {
         "setup": setup,
@@ -548,9 +552,16 @@ def claims(rows: list[dict], arts=None) -> list[Claim]:
             continue
         vals = {k: ratio(rows, *k, kind="oracle") for k in at}
         goal = [v for k, v in vals.items() if k[0] in ("twolink", "threedof")]
+
+        def flagged(k):
+            share = _mean(
+                rows, "ambiguous", setup=k[0], pairing=k[1], n_train=k[2], noise=k[3], kind="found"
+            )
+            return "" if math.isnan(share) else f", ambiguity flagged in {share:.0%} of runs"
+
         text = "; ".join(
             f"{k[0]} σ={k[3]:g}: {v:.2f}x the oracle (oracle / true pairs: "
-            f"{ratio(rows, *k) / v:.1f}x)"
+            f"{ratio(rows, *k) / v:.1f}x{flagged(k)})"
             for k, v in vals.items()
         )
         out.append(
