@@ -29,7 +29,10 @@ This script measures, per setup, size, noise and seed:
   the symmetric nearest-neighbour residual that ``pair_unpaired`` ranks its maps by, of the
   exact map of each world on the same two clouds (the truth does not score lower);
 - 3-DoF: the exact mirror θ1 -> -θ1 (its limits are symmetric) as a second world, whose D
-  needs no ε.
+  needs no ε;
+- what outside information buys: with the joint columns declared one shared signal (the
+  experiment's own convention of the truth), ``pair_by_task_space`` on them (mutual nearest
+  neighbours: ``tol`` the box's diagonal, ``ratio=1``) and the same mappings: found / oracle.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
+from local_procrustes.correspondence import pair_by_task_space
 from local_procrustes.experiments import correspondence as C
 
 EPSILONS = (0.01, 0.02, 0.04, 0.08, 0.16, 0.32)
@@ -176,8 +180,15 @@ def case(setup, n, noise, seed, config) -> list[dict]:
         )
         if eps is not None and rows[-1]["bound"] > 1:
             break
+    # A tolerance no pair exceeds (the joint box's diagonal): mutual nearest neighbours.
+    reach = float(np.linalg.norm(np.ptp(np.vstack([Ls[:, :nj], Lt[:, :nj]]), axis=0)))
+    shared = pair_by_task_space(Ls[:, :nj], Lt[:, :nj], reach, ratio=1.0)
+    S, T = shared.take(Ls, Lt)
+    joint_rmse, _ = best_rmse(setup, config, S, T, Ze_s, truth.images(theta_eval), nj, seed)
     for row in rows:
         row["seconds"] = time.perf_counter() - t0
+        row["joint_pairs"] = len(shared)
+        row["joint_columns_ratio"] = joint_rmse / o1
     return rows
 
 
@@ -194,9 +205,10 @@ def main() -> None:
     print(
         "| setup | N | noise | seed | oracle (mapping) | first swirl with D > 2 (o1 + o2) | "
         "mean joint shift (rad) | D | D / 2 (o1 + o2) | oracle o2 of that world | "
-        "residual: truth / that world | mirror θ1: D / 2 (o1 + o2), residuals | s |"
+        "residual: truth / that world | mirror θ1: D / 2 (o1 + o2), residuals | "
+        "joint columns shared: pairs, found / oracle | s |"
     )
-    print("|---|---:|---:|---:|---|---|---:|---:|---:|---:|---|---|---:|")
+    print("|---|---:|---:|---:|---|---|---:|---:|---:|---:|---|---|---|---:|")
     for setup in args.setups.split(","):
         for n in (int(s) for s in args.sizes.split(",")):
             for noise in (float(s) for s in args.noises.split(",")):
@@ -232,6 +244,7 @@ def main() -> None:
                         )
                     else:
                         cells.append("")
+                    cells.append(f"{o['joint_pairs']}, {o['joint_columns_ratio']:.2f}")
                     cells.append(f"{o['seconds']:.0f}")
                     print("| " + " | ".join(cells) + " |", flush=True)
 

@@ -73,6 +73,21 @@ def test_a_mirror_symmetric_cloud_is_ambiguous_and_both_alignments_are_given():
     assert got == {tuple(truth), tuple(truth[mirror])}
 
 
+def test_tol_stops_a_stage_whose_residual_stalls():
+    # Two independent samples of one shape: no exact partners, so some matches flip for
+    # ever and, with tol=0, the stage runs all its rounds; with tol=0.5 it stops at the
+    # first round that does not halve the residual (the second: a refit on its own
+    # matches cannot halve it).
+    rng = np.random.default_rng(3)
+    A = np.array([[0.5, 0.1, 0.0], [0.0, 2.0, 0.3], [0.2, 0.0, -1.0], [1.0, 1.0, 1.0]])
+    X, Y = _asymmetric_cloud(400, rng), _asymmetric_cloud(400, rng) @ A.T
+    endless = pair_unpaired(X, Y, mappings=Procrustes(), tol=0.0, random_state=0)
+    assert endless.info["stages"][0]["iterations"] == 20
+    assert not endless.info["stages"][0]["converged"]
+    early = pair_unpaired(X, Y, mappings=Procrustes(), tol=0.5, random_state=0)
+    assert early.info["stages"][0]["iterations"] == 2 and early.info["stages"][0]["converged"]
+
+
 def test_any_estimator_and_assignment(planted):
     X, Y, truth = planted
     found = pair_unpaired(
@@ -137,6 +152,9 @@ def test_bad_input(planted):
         pair_unpaired(X, Y, fit_matches="best")
     with pytest.raises(TypeError, match="soft"):
         pair_unpaired(X, Y, soft="yes")
+    for tol, error in ((-0.1, ValueError), (float("nan"), ValueError), ("0", TypeError)):
+        with pytest.raises(error, match="tol"):
+            pair_unpaired(X, Y, tol=tol)
     for alignment, error in ((-1, ValueError), (3, ValueError), (0.5, TypeError)):
         with pytest.raises(error, match="alignment"):
             pair_unpaired(X, Y, alignment=alignment)

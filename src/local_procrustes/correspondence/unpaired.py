@@ -74,24 +74,26 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 from sklearn.base import clone
 from sklearn.cluster import KMeans
 from sklearn.utils import check_random_state
 
-from .._validation import as_2d_float, check_choice, check_int
+from .._validation import as_2d_float, check_choice, check_int, check_real
+from ._refinement import Cloud, Matcher, predict_rows, refine, subsample
 from ._result import Correspondences
 
 __all__ = ["pair_unpaired"]
 
-# linear_sum_assignment on a dense cost matrix: O(n^3) time, n * m floats. Above this many
-# cells (5000 x 5000 rows: 200 MB, tens of seconds) the one-to-one matching is refused.
-_MAX_ASSIGNMENT_CELLS = 25_000_000
 # Screening of the GW starts: rows a side, rounds of the first stage, starts kept for the
 # full refinement. 5 rounds of PA separate the right basin from the wrong ones by a factor
 # of 2 or more in residual on the paper's arms (bench/bench_correspondence.py).
 _SCREEN_ROWS = 1500
+# The `_KEEP` starts are refined on at most this many rows a side, and only the one kept
+# goes on to all rows: a 9-column nearest-neighbour query of 10 000 rows costs 0.1 s here,
+# and three full refinements of 20 rounds were a third of a 10 000 x 10 000 UR5 -> UR10
+# pairing. Up to this size every start is refined on all rows, as before.
+_CANDIDATE_ROWS = 3000
 _SCREEN_ITER = 5
 _KEEP = 3
 _GW_STARTS = 4
@@ -106,25 +108,7 @@ _AMBIGUOUS_SPREAD = 0.5
 _EXACT_RESIDUAL = 1e-9
 
 
-class _Cloud:
-    """A log's rows, their per-column standardisation and a k-d tree of the standardised rows."""
-
-    def __init__(self, X: np.ndarray) -> None:
-        self.X = X
-        self.mean = X.mean(axis=0)
-        # Floored at a tenth of the largest spread: a column that barely moves (a fixed
-        # joint, a flat workspace) must not turn its rounding or noise into shape.
-        scale = X.std(axis=0)
-        top = float(scale.max())
-        self.scale = np.maximum(scale, 0.1 * top) if top > 0 else np.ones_like(scale)
-        self.Z = (X - self.mean) / scale
-        self.tree = cKDTree(self.Z)
-
-    def standardise(self, X: np.ndarray) -> np.ndarray:
-        return (X - self.mean) / self.scale
-
-
-def _anchors(cloud: _Cloud, k: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def _anchors(cloud: Cloud, k: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """k-means centres of the standardised rows and their masses (all rows if there are few)."""
     n = cloud.Z.shape[0]
     if n <= k:
@@ -167,13 +151,6 @@ def _starting_couplings(As, ps, At, pt, n_axes: int) -> list[np.ndarray | None]:
     return starts
 
 
-def _subsample(cloud: _Cloud, rng) -> _Cloud:
-    n = cloud.X.shape[0]
-    if n <= _SCREEN_ROWS:
-        return cloud
-    return _Cloud(cloud.X[np.sort(rng.choice(n, size=_SCREEN_ROWS, replace=False))])
-
-
 def _gromov(As, ps, At, pt, G0, max_iter: int) -> tuple[np.ndarray, float]:
     import ot
 
@@ -184,41 +161,6 @@ def _gromov(As, ps, At, pt, G0, max_iter: int) -> tuple[np.ndarray, float]:
         C1, C2, ps, pt, "square_loss", G0=G0, log=True, max_iter=max_iter
     )
     return np.asarray(G), float(log["gw_dist"])
-
-
-class _Matcher:
-    """Matches mapped source rows to target rows: nearest neighbours or one-to-one assignment."""
-
-    def __init__(self, target: _Cloud, matching: str, n_source: int, workers: int = 1) -> None:
-        self.target = target
-        self.matching = matching
-        self.workers = workers
-        if matching == "assignment" and n_source * target.Z.shape[0] > _MAX_ASSIGNMENT_CELLS:
-            raise ValueError(
-                f"matching='assignment' solves a dense {n_source} x {target.Z.shape[0]} "
-                f"assignment (O(n^3)); above {_MAX_ASSIGNMENT_CELLS} cells use "
-                "matching='nearest'"
-            )
-
-    def forward(self, Y_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Target row of every mapped source row and the squared distances."""
-        if self.matching == "assignment":
-            from scipy.optimize import linear_sum_assignment
-
-            cost = cdist(Y_std, self.target.Z, "sqeuclidean")
-            rows, cols = linear_sum_assignment(cost)
-            j = np.full(Y_std.shape[0], -1, dtype=np.intp)
-            j[rows] = cols
-            d2 = np.full(Y_std.shape[0], np.inf)
-            d2[rows] = cost[rows, cols]
-            return j, d2
-        d, j = self.target.tree.query(Y_std, workers=self.workers)
-        return j.astype(np.intp), d**2
-
-    def reverse(self, Y_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest mapped source row of every target row and the squared distances."""
-        d, i = cKDTree(Y_std).query(self.target.Z, workers=self.workers)
-        return i.astype(np.intp), d**2
 
 
 def _as_stages(mappings, rng, n_fit: int) -> list:
@@ -249,68 +191,6 @@ def _as_stages(mappings, rng, n_fit: int) -> list:
     return stages
 
 
-def _predict(est, X: np.ndarray, width: int) -> np.ndarray:
-    return np.asarray(est.predict(X), dtype=np.float64).reshape(X.shape[0], width)
-
-
-def _refine(
-    est,
-    source: _Cloud,
-    target: _Cloud,
-    matcher: _Matcher,
-    fit_rows: np.ndarray,
-    first_pairs: tuple[np.ndarray, np.ndarray] | None,
-    matches: tuple[np.ndarray, np.ndarray] | None,
-    max_iter: int,
-    mutual: bool = False,
-):
-    """Alternate a fit of `est` with re-matching until the matches stop changing.
-
-    Fits on `first_pairs` (rows, not indices) first if given, else on `matches` (the
-    forward and reverse matches of a previous stage and their squared distances).
-    Each fit uses the forward matches of the `fit_rows` source rows plus the reverse
-    matches (each target row with its nearest mapped source row), which keeps the map
-    from shrinking the source cloud onto a dense part of the target; with `mutual`,
-    only the forward matches that are mutual nearest neighbours (all matches if fewer
-    than two are).
-    """
-    Xs, Xt = source.X, target.X
-    width = Xt.shape[1]
-    j, rev_i, d2, r2 = (None, None, None, None) if matches is None else matches
-    n_iter, converged = 0, False
-    for it in range(max_iter):
-        if it == 0 and first_pairs is not None:
-            est.fit(*first_pairs)
-        else:
-            # Trimmed fit: matches more than 3x the median distance away are left out, so
-            # that a few wrong matches cannot hold the map where it keeps them wrong.
-            keep_f = _inliers(d2[fit_rows])
-            if mutual:
-                # Mutual nearest neighbours only: a source row whose match matches it
-                # back (the highest-confidence matches; a flexible map fitted on every
-                # match bends to keep the wrong ones).
-                jf = j[fit_rows]
-                rows = fit_rows[keep_f & (jf >= 0) & (rev_i[np.maximum(jf, 0)] == fit_rows)]
-            if mutual and rows.size >= 2:
-                S, T = Xs[rows], Xt[j[rows]]
-            else:
-                keep_r = _inliers(r2)
-                S = np.vstack([Xs[fit_rows[keep_f]], Xs[rev_i[keep_r]]])
-                T = np.vstack([Xt[j[fit_rows[keep_f]]], Xt[keep_r]])
-            est.fit(S, T)
-        Y = target.standardise(_predict(est, Xs, width))
-        j_new, d2 = matcher.forward(Y)
-        rev_i, r2 = matcher.reverse(Y)
-        n_iter = it + 1
-        if j is not None and np.array_equal(j_new, j):
-            converged = True
-            j = j_new
-            break
-        j = j_new
-    residual = float(np.mean(d2[np.isfinite(d2)]) + np.mean(r2))
-    return est, (j, rev_i, d2, r2), residual, n_iter, converged
-
-
 def _distinct_best(scored: list[tuple[float, np.ndarray]], k: int) -> list[int]:
     """Indices of `k` of the screened maps ``(residual, images)``: the best of each basin first.
 
@@ -335,7 +215,7 @@ def _distinct_best(scored: list[tuple[float, np.ndarray]], k: int) -> list[int]:
 
 
 def _alternatives(
-    refined: list, by_residual: list[int], kept: int, X_check: np.ndarray, target: _Cloud
+    refined: list, by_residual: list[int], kept: int, X_check: np.ndarray, target: Cloud
 ) -> list[dict]:
     """How the refined first-stage maps that were not kept compare with the one kept.
 
@@ -345,13 +225,13 @@ def _alternatives(
     `X_check` rows (0: the same map; about 1.4: unrelated).
     """
     width = target.X.shape[1]
-    Y_kept = target.standardise(_predict(refined[kept][0], X_check, width))
+    Y_kept = target.standardise(predict_rows(refined[kept][0], X_check, width))
     out = []
     for rank, i in enumerate(by_residual):
         if i == kept:
             continue
         est, residual = refined[i][0], refined[i][2]
-        Y = target.standardise(_predict(est, X_check, width))
+        Y = target.standardise(predict_rows(est, X_check, width))
         out.append(
             {
                 "alignment": rank,
@@ -362,12 +242,6 @@ def _alternatives(
             }
         )
     return out
-
-
-def _inliers(d2: np.ndarray) -> np.ndarray:
-    """Matches within 3x the median distance (9x in squared distance)."""
-    finite = np.isfinite(d2)
-    return finite & (d2 <= 9.0 * np.median(d2[finite]))
 
 
 def pair_unpaired(
@@ -381,6 +255,7 @@ def pair_unpaired(
     soft: bool = False,
     n_neighbors: int = 5,
     max_iter: int = 20,
+    tol: float = 1e-3,
     max_fit_rows: int | None = 2000,
     gw_max_iter: int = 200,
     fit_matches: str = "all",
@@ -423,7 +298,13 @@ def pair_unpaired(
     n_neighbors : int, default=5
         Neighbours over which the confidence is computed.
     max_iter : int, default=20
-        Fit/re-match rounds per stage.
+        Fit/re-match rounds per stage, at most.
+    tol : float, default=1e-3
+        A stage also stops when a round lowers its residual by less than this
+        fraction (0: only when the matches stop changing, or after `max_iter`).
+        On the paper's arms at 1000 rows a cloud the stages stop after 3–11
+        rounds, 5–15 % closer to the true partners than after 20; UR5 -> UR10 at
+        10 000 rows a cloud pairs in about half the time.
     max_fit_rows : int or None, default=2000
         Source rows (a fixed random subset) whose matches each fit uses, plus
         the reverse matches of every target row; matching always uses all
@@ -482,6 +363,7 @@ def pair_unpaired(
     check_choice(matching, "matching", ("nearest", "assignment"))
     check_int(n_neighbors, "n_neighbors", low=1)
     check_int(max_iter, "max_iter", low=1)
+    check_real(tol, "tol", low=0.0)
     check_int(max_fit_rows, "max_fit_rows", low=2, allow_none=True)
     check_int(gw_max_iter, "gw_max_iter", low=1)
     check_choice(fit_matches, "fit_matches", ("all", "mutual"))
@@ -499,8 +381,8 @@ def pair_unpaired(
     if not isinstance(soft, bool | np.bool_):
         raise TypeError(f"soft must be True or False; got {soft!r}")
     rng = np.random.default_rng(check_random_state(random_state).randint(2**31 - 1))
-    source, target = _Cloud(Xs), _Cloud(Xt)
-    matcher = _Matcher(target, matching, Xs.shape[0], workers)
+    source, target = Cloud(Xs), Cloud(Xt)
+    matcher = Matcher(target, matching, Xs.shape[0], workers)
     n_s = Xs.shape[0]
     if max_fit_rows is None or max_fit_rows >= n_s:
         fit_rows = np.arange(n_s)
@@ -519,8 +401,8 @@ def pair_unpaired(
     # subsample of rows; GW runs from the best guesses only (a GW solve on 300 anchors costs
     # ~0.4 s, 49 of them would dominate); GW results and guesses are screened together and
     # the `_KEEP` best are refined on all rows.
-    small_s, small_t = _subsample(source, rng), _subsample(target, rng)
-    small_matcher = _Matcher(small_t, "nearest", small_s.X.shape[0], workers)
+    small_s, small_t = subsample(source, rng, _SCREEN_ROWS), subsample(target, rng, _SCREEN_ROWS)
+    small_matcher = Matcher(small_t, "nearest", small_s.X.shape[0], workers)
     small_rows = np.arange(small_s.X.shape[0])
 
     def anchor_pairs(G):
@@ -529,7 +411,7 @@ def pair_unpaired(
         return As_raw[ok], (G[ok] @ At_raw) / mass[ok, None]
 
     def screen(pairs) -> tuple[float, np.ndarray]:
-        est, *_, residual, _, _ = _refine(
+        est, *_, residual, _, _ = refine(
             clone(stages[0]),
             small_s,
             small_t,
@@ -538,8 +420,9 @@ def pair_unpaired(
             pairs,
             None,
             _SCREEN_ITER,
+            tol,
         )
-        return residual, small_t.standardise(_predict(est, small_s.X, Xt.shape[1]))
+        return residual, small_t.standardise(predict_rows(est, small_s.X, Xt.shape[1]))
 
     guesses = _starting_couplings(As, ps, At, pt, n_axes)
     independent, guesses = guesses[0], guesses[1:]
@@ -552,10 +435,28 @@ def pair_unpaired(
         gw_distances.append(gw)
         starts.append(anchor_pairs(G))
     screened = _distinct_best([screen(pairs) for pairs in starts], _KEEP)
+    cand_s, cand_t = (
+        subsample(source, rng, _CANDIDATE_ROWS),
+        subsample(target, rng, _CANDIDATE_ROWS),
+    )
+    whole = cand_s is source and cand_t is target
+    if whole:
+        cand_matcher, cand_rows = matcher, fit_rows
+    else:
+        cand_matcher = Matcher(cand_t, matching, cand_s.X.shape[0], workers)
+        cand_rows = np.arange(cand_s.X.shape[0])
     refined = [
         (
-            *_refine(
-                clone(stages[0]), source, target, matcher, fit_rows, starts[k], None, max_iter
+            *refine(
+                clone(stages[0]),
+                cand_s,
+                cand_t,
+                cand_matcher,
+                cand_rows,
+                starts[k],
+                None,
+                max_iter,
+                tol,
             ),
             k,
         )
@@ -577,6 +478,23 @@ def pair_unpaired(
         if alt["residual"] <= (1.0 + _AMBIGUOUS_RESIDUAL) * residual + _EXACT_RESIDUAL
         and alt["disagreement"] >= _AMBIGUOUS_SPREAD
     ]
+    if not whole:
+        # The kept alignment goes on from its map on all rows.
+        Y = target.standardise(predict_rows(est, Xs, Xt.shape[1]))
+        j, d2 = matcher.forward(Y)
+        rev_i, r2 = matcher.reverse(Y)
+        est, matches, residual, more, conv = refine(
+            clone(stages[0]),
+            source,
+            target,
+            matcher,
+            fit_rows,
+            None,
+            (j, rev_i, d2, r2),
+            max_iter,
+            tol,
+        )
+        n_iter += more
     t_first = time.perf_counter()
     stage_info = [
         {
@@ -587,7 +505,7 @@ def pair_unpaired(
         }
     ]
     for stage in stages[1:]:
-        est, matches, residual, n_iter, conv = _refine(
+        est, matches, residual, n_iter, conv = refine(
             stage,
             source,
             target,
@@ -596,6 +514,7 @@ def pair_unpaired(
             None,
             matches,
             max_iter,
+            tol,
             mutual=fit_matches == "mutual",
         )
         stage_info.append(
@@ -607,7 +526,7 @@ def pair_unpaired(
             }
         )
 
-    Y = target.standardise(_predict(est, Xs, Xt.shape[1]))
+    Y = target.standardise(predict_rows(est, Xs, Xt.shape[1]))
     k = min(n_neighbors, Xt.shape[0])
     d, nn = target.tree.query(Y, k=k, workers=workers)
     d, nn = d.reshape(n_s, k), nn.reshape(n_s, k)
