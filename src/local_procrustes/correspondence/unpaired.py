@@ -18,17 +18,19 @@ of rows in different spaces. The pairing has two steps.
    the barycentre of its coupled target anchors); a mapping is fitted on them,
    every source row is mapped, matched again to the nearest target row in the
    mapped space, and the mapping is refitted on the new matches, until the
-   matches stop changing (an ICP-style alternation; each nearest-neighbour
-   step is O(n log n) with a k-d tree). The stages run in turn (default PA,
+   matches stop changing or a round barely lowers the residual (``tol``; an
+   ICP-style alternation; each nearest-neighbour step is O(n log n) with a
+   k-d tree). The stages run in turn (default PA,
    then LPA), each from the previous stage's matches. The guesses, then the GW
    couplings, are screened by five rounds of the first stage on at most 1500
    rows a side; GW runs from the four best guesses and the three best starts
-   are refined on all rows, the best of each basin first (a start whose map
-   lies within 0.25 target standard deviations, RMS a column, of a better one's
-   is taken only if too few others are left). The refined alignment whose
-   first stage leaves the smallest symmetric residual (mean squared distance of
-   every mapped source row to its nearest target row and of every target row to
-   its nearest mapped source row) is kept (``alignment`` picks another).
+   are refined on at most 3000 rows a side, the best of each basin first (a
+   start whose map lies within 0.25 target standard deviations, RMS a column,
+   of a better one's is taken only if too few others are left). The refined
+   alignment whose first stage leaves the smallest symmetric residual (mean
+   squared distance of every mapped source row to its nearest target row and of
+   every target row to its nearest mapped source row) is kept (``alignment``
+   picks another) and goes on to all rows.
 
 What it cannot resolve. Two unpaired logs are two independent clouds: their law
 depends on each robot's distribution of rows, never on which row corresponds to which.
@@ -39,16 +41,19 @@ clouds can tell them apart (BENCHMARKS.md, "Unpaired: identifiability"):
 - *Exact symmetries*: a workspace with a mirror plane, a rotation, a joint range
   symmetric about its middle has several alignments that fit equally well. On the
   paper's 3-DoF arms (θ1 in [-π/2, π/2]) the mirror image θ1 -> -θ1 fits within 5 % of
-  the truth and is the one kept in 7 of 10 runs. The alignments refined in the first
-  stage are screened to differ from one another, so such a tie shows:
-  ``info['ambiguous']`` names the other one (10 of 10 runs there, never on the 2-link
-  arms), and ``alignment`` continues from it.
+  the truth and is the one kept in 3 of 20 paper-scale runs (6 of 10 on other seeds).
+  The alignments refined in the first stage are screened to differ from one another,
+  so such a tie shows: ``info['ambiguous']`` names the other one (in every 3-DoF run,
+  never on the 2-link arms), and ``alignment`` continues from it.
 - *Continuous families*: any re-parametrisation of the sampled region that keeps its
   density. A joint box sampled uniformly always has them (swirls: flows of
   divergence-free fields tangent to its faces), and no residual or flag can see them.
   On the paper's 2-link arms one that moves the joints by 0.012–0.05 rad on average
   already puts a map 2x the oracle matching's error (below) out of reach in one of the
-  two worlds it makes indistinguishable; the alternation stops 0.05–0.11 rad off.
+  two worlds it makes indistinguishable; the alternation stops 0.05–0.11 rad off. Only
+  outside information pins it down: columns known to mean the same on both robots are a
+  shared signal for :func:`~local_procrustes.correspondence.pair_by_task_space` (the
+  2-link joint angles paired that way fit 0.6–1.4x the oracle's error).
 - *What follows for the refinement*: the residual it lowers does not identify the true
   map once the mapping is flexible: an LPA fitted on true pairs of the 2-link arms
   (1000 rows a cloud) leaves 0.015 (standardised units), a map 12 cm off only 0.010. A
@@ -302,9 +307,12 @@ def pair_unpaired(
     tol : float, default=1e-3
         A stage also stops when a round lowers its residual by less than this
         fraction (0: only when the matches stop changing, or after `max_iter`).
-        On the paper's arms at 1000 rows a cloud the stages stop after 3–11
-        rounds, 5–15 % closer to the true partners than after 20; UR5 -> UR10 at
-        10 000 rows a cloud pairs in about half the time.
+        On the paper's arms at 1000 rows a cloud the PA stage stops after 7–20
+        rounds and the LPA stage after 3–8, the pairs as close to the true
+        partners as after 20 rounds each or closer (2-link 0–16 %, 3-DoF
+        -5 to +0.1 %); UR5 -> UR10 at 10 000 rows a cloud
+        pairs in 16–26 s instead of 40–59 s (with the starts refined on 3000
+        rows a side: module docstring).
     max_fit_rows : int or None, default=2000
         Source rows (a fixed random subset) whose matches each fit uses, plus
         the reverse matches of every target row; matching always uses all
@@ -400,7 +408,7 @@ def pair_unpaired(
     # Starting guesses -> anchor pairs -> screened by a few rounds of the first stage on a
     # subsample of rows; GW runs from the best guesses only (a GW solve on 300 anchors costs
     # ~0.4 s, 49 of them would dominate); GW results and guesses are screened together and
-    # the `_KEEP` best are refined on all rows.
+    # the `_KEEP` best are refined on at most `_CANDIDATE_ROWS` rows a side.
     small_s, small_t = subsample(source, rng, _SCREEN_ROWS), subsample(target, rng, _SCREEN_ROWS)
     small_matcher = Matcher(small_t, "nearest", small_s.X.shape[0], workers)
     small_rows = np.arange(small_s.X.shape[0])
