@@ -700,7 +700,7 @@ def _add_pair_parser(sub) -> None:
         type=_non_negative_int,
         default=0,
         help="unpaired: which refined alignment to continue, in order of residual (0: the "
-        "best; 1: the other one when a warning says two fit as well)",
+        "best; when another fits as well, a warning names its K)",
     )
     pair.add_argument(
         "--jobs",
