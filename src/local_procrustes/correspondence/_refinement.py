@@ -38,7 +38,7 @@ class Cloud:
         scale = X.std(axis=0)
         top = float(scale.max())
         self.scale = np.maximum(scale, 0.1 * top) if top > 0 else np.ones_like(scale)
-        self.Z = (X - self.mean) / self.scale
+        self.Z = self.standardise(X)
         self.tree = cKDTree(self.Z)
 
     def standardise(self, X: np.ndarray) -> np.ndarray:
