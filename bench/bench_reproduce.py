@@ -38,7 +38,8 @@ def _tree_rss(proc: psutil.Process) -> int:
 def measure(name: str, scale: str, jobs: int, runs: int | None, extra: str = "") -> dict:
     """Run one experiment; return wall time (s), peak memory (MiB) and the report path."""
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "local_procrustes.cli", "reproduce", name]
+        code = "import sys; from local_procrustes.cli import main; sys.exit(main(sys.argv[1:]))"
+        cmd = [sys.executable, "-c", code, "reproduce", name]
         cmd += ["--scale", scale, "--jobs", str(jobs), "--out", tmp, "--fresh", "--quiet"]
         if runs is not None or extra:
             config = Path(tmp) / "settings.toml"

@@ -120,7 +120,7 @@ def nn_residual(Y_std: np.ndarray, target_std: np.ndarray) -> float:
 
 
 def case(setup, n, noise, seed, config) -> list[dict]:
-    source, target = C._arms(setup)
+    source, target, _ = C._arms(setup)
     rng = np.random.default_rng(seed)
     low, high = source.limits[:, 0], source.limits[:, 1]
     # Swirl axes: 2-link both joints; 3-DoF the two pitch joints (θ1 has its own mirror).

@@ -57,6 +57,14 @@ def setup(tmp_path_factory):
             ["transfer", "m", "d", "-o", "o", "--min-log-likelihood", "x"],
             "--min-log-likelihood: expected a number, got 'x'",
         ),
+        (  # NaN kept no row and exited 0
+            ["transfer", "m", "d", "-o", "o", "--min-log-likelihood", "nan"],
+            "--min-log-likelihood: expected a finite number, got 'nan'",
+        ),
+        (
+            ["transfer", "m", "d", "-o", "o", "--min-log-likelihood", "inf"],
+            "--min-log-likelihood: expected a finite number, got 'inf'",
+        ),
         (
             ["reproduce", "twolink", "--jobs", "two"],
             "--jobs: expected a positive integer, got 'two'",

@@ -146,6 +146,10 @@ def test_fit_sides_of_different_widths_through_a_shared_space(files, tmp_path):
             "n_min must be at least",
         ),
         (["fit", "{source}", "{target}", "-o", "{out}", "--shared-dim", "2"], "needs --method"),
+        (  # --method gp has no shared space: the flag was dropped without a word
+            ["fit", "{source}", "{target}", "-o", "{out}", "--method", "gp", "--shared-dim", "2"],
+            "--shared-dim needs --method pa or lpa; --method gp has no shared space",
+        ),
         (
             ["transfer", "{model}", "{data}", "-o", "{out}", "--columns", "id,q1"],
             "choose them with --columns",
@@ -182,3 +186,39 @@ def test_fit_auto_by_default_and_inspect_lists_the_candidates(files, tmp_path, c
     rows, names = read_table(out)
     assert names == TARGET_NAMES
     np.testing.assert_allclose(rows, est.predict(files["Qs"]), rtol=0, atol=1e-12)
+
+
+def test_lpa_options_with_another_method_are_named_as_ignored(files, tmp_path, capsys):
+    model = tmp_path / "pa.npz"
+    args = ["fit", str(files["source"]), str(files["target"]), "-o", str(model), "--method"]
+    assert main([*args, "pa", "--n-min", "7", "--c-min", "0.01"]) == 0
+    err = capsys.readouterr().err
+    assert err == (
+        "lpa fit: warning: --c-min, --n-min: for --method lpa only; --method pa ignores them\n"
+    )
+    assert main([*args, "pa"]) == 0
+    assert capsys.readouterr().err == ""
+    assert main([*args, "lpa", "--n-min", "7", "--c-min", "0.01", "--latent-dim", "3"]) == 0
+    assert capsys.readouterr().err == ""
+    est = load(model)
+    assert (est.n_min, est.c_min, est.latent_dim, est.n_init) == (7, 0.01, 3, 3)
+
+
+def test_inspect_prints_the_models_description(files, lpa_model, tmp_path, capsys):
+    est = load(lpa_model)
+    assert main(["inspect", str(lpa_model)]) == 0
+    text = capsys.readouterr().out
+    for key, value in est.describe().items():
+        if key != "model":
+            assert f"  {key}: {value}" in text
+    lwpr = tmp_path / "lwpr.npz"
+    from local_procrustes.models import LWPR
+
+    rng = np.random.default_rng(0)
+    X = rng.uniform(size=(50, 2))
+    LWPR().fit(X, np.sin(X)).save(lwpr)
+    assert main(["inspect", str(lwpr)]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith(f"{lwpr}: LWPR\n  inputs: 2, outputs: 2; receptive fields")
+    assert main(["transfer", str(lwpr), str(files["data"]), "-o", str(tmp_path / "o.csv")]) == 2
+    assert "holds a LWPR, not a mapping" in capsys.readouterr().err

@@ -200,3 +200,19 @@ def test_fit_without_pairs_still_needs_row_paired_tables(tmp_path, capsys):
     argv = ["fit", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), "-o", str(tmp_path / "m")]
     assert main(argv) == 2
     assert "--pairs" in capsys.readouterr().err
+
+
+def test_pair_without_the_correspondence_extra_is_one_clear_line(tmp_path, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "dtaidistance", None)  # `import dtaidistance` fails
+    _logs(tmp_path, np.random.default_rng(0))
+    out = tmp_path / "p.csv"
+    argv = ["pair", str(tmp_path / "s.csv"), str(tmp_path / "t.csv"), "--by", "time"]
+    assert main([*argv, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "lpa pair: pair_by_time needs dtaidistance, of the optional extra 'correspondence': "
+        "pip install 'local-procrustes[correspondence]'\n"
+    )
+    assert not out.exists()

@@ -1,9 +1,8 @@
 """The tracking controller: exact with the true model up to the integrator's first-order error."""
 
 import numpy as np
+import pinocchio  # noqa: F401  # extra 'oracle', always installed by make: fail, never skip
 import pytest
-
-pytest.importorskip("pinocchio")
 
 from local_procrustes.control import default_gains, simulate_tracking
 from local_procrustes.excitation import fourier_excitation

@@ -1,9 +1,8 @@
 """Dynamics data generators: limits, sampling rate, derivatives, pairing."""
 
 import numpy as np
+import pinocchio  # noqa: F401  # extra 'oracle', always installed by make: fail, never skip
 import pytest
-
-pytest.importorskip("pinocchio")
 
 from local_procrustes.excitation import (
     dynamics_rows,

@@ -150,7 +150,7 @@ def test_wrong_class(lpa_file):
 
 def test_unknown_class(tmp_path, lpa_file):
     path = rewrite(lpa_file, tmp_path / "evil.npz", metadata={"class": "os.system"})
-    with pytest.raises(ValueError, match=r"unknown class 'os\.system'"):
+    with pytest.raises(ValueError, match=r"unknown model class 'os\.system'"):
         load(path)
 
 

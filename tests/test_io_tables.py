@@ -274,3 +274,17 @@ def _is_float(text):
     except ValueError:
         return False
     return True
+
+
+def test_column_indices_is_the_one_column_selection():
+    from local_procrustes.io import column_indices
+
+    names = ["x", "y", "3", "z"]
+    assert column_indices(["z", "0", 1], names) == [3, 0, 1]
+    assert column_indices(["-1", "3"], names) == [3, 2]  # "3" is a column's name
+    with pytest.raises(ValueError, match=r"log\.csv has no column 'w'; its columns are: x, y"):
+        column_indices(["w"], names, "log.csv")
+    with pytest.raises(ValueError, match="column index 4 is out of range for the table"):
+        column_indices([4], names)
+    with pytest.raises(ValueError, match="name the same column twice"):
+        column_indices(["x", "0"], names)

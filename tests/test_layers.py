@@ -46,11 +46,16 @@ RUNGS: tuple[tuple[str, tuple[str, ...], str], ...] = (
     ("robots", ("robots.ik", "robots.arms", "robots.urdf"), "none"),
     ("robots", ("robots.descriptions",), "none"),  # real arms from robot descriptions, via urdf
     ("robots", ("robots.dynamics",), "none"),  # rigid-body dynamics (Pinocchio) of those arms
+    ("robots", ("robots.calibration",), "none"),  # chains fitted to measured poses (PoE)
     ("robots", ("robots",), "none"),
+    # logs: robots' recordings as tables (ROS bags, MCAP, LeRobot); end effector via robots/.
+    ("logs", ("logs.*",), "acyclic"),
+    ("logs", ("logs",), "none"),
     # datasets: kinematic pairs, and dynamics excitation data.
     ("datasets", ("datasets", "excitation"), "none"),
     # mappings: PA, then LPA (local/, in the order of ../shared/DESIGN.md), then the mapping
     # estimators built on them (mappings/).
+    ("mappings", ("_mapping",), "none"),  # the mapping contract and the one registry of names
     ("mappings", ("procrustes",), "none"),
     ("mappings", ("local._kernels",), "none"),
     ("mappings", ("local._mixture",), "none"),
@@ -72,10 +77,14 @@ RUNGS: tuple[tuple[str, tuple[str, ...], str], ...] = (
     ("correspondence", ("correspondence",), "none"),
     ("transfer", ("transfer",), "none"),
     ("transfer", ("control",), "none"),  # tracking through a transferred model
+    # goal babbling: online inverse models, bootstrapped by transfer.
+    ("babbling", ("babbling.*",), "acyclic"),
+    ("babbling", ("babbling",), "none"),
     ("experiments", ("experiments.*",), "acyclic"),
     ("experiments", ("experiments",), "none"),
     ("runner", ("runner",), "none"),
     ("report", ("report",), "none"),
+    ("cli", ("cli.*",), "acyclic"),
     ("cli", ("cli",), "none"),
 )
 
@@ -326,6 +335,7 @@ _TOY_RUNGS = (
     ("robots", ("robots.chain",), "none"),
     ("robots", ("robots.ik",), "none"),
     ("models", ("models.*",), "acyclic"),
+    ("cli", ("cli.*",), "acyclic"),
     ("cli", ("cli",), "none"),
 )
 

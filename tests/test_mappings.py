@@ -120,19 +120,24 @@ def test_auto_picks_the_lowest_validation_error():
     assert est.best_ == min(allowed, key=est.validation_rmse_.get)
     assert est.best_.startswith("gp")  # a smooth map: the GPs win by orders of magnitude
     assert type(est.estimator_).__name__ == "LocalGPMapping"
-    # A linear map between the sides: PA is exact and is what the split selects.
+    # An affine map between the sides: PA is exact and is what the split selects.
     rng = np.random.default_rng(0)
     A = rng.normal(size=(3, 3))
     S = rng.normal(size=(80, 3))
     lin = AutoMapping(candidates=("pa", "gp_zero"), random_state=0).fit(S, S @ A.T + 1.0)
-    assert lin.validation_rmse_["pa"] < 1e-9
+    assert lin.best_ == "pa" and type(lin.estimator_).__name__ == "Procrustes"
+    # PA recovers an exact affine map to rounding: O(1) values, a 3x3 map, errors ~1e-15;
+    # 1e-9 leaves room for nothing but a wrong choice (the GP errs by ~5e-4 here).
+    assert lin.validation_rmse_["pa"] < 1e-9 < lin.validation_rmse_["gp_zero"]
+    S_new = rng.normal(size=(50, 3))
+    np.testing.assert_allclose(lin.predict(S_new), S_new @ A.T + 1.0, rtol=0, atol=1e-9)
 
 
 def test_auto_mapping_bad_input():
     Xs, Xt = _pairs(30)
-    with pytest.raises(ValueError, match="unknown candidate"):
+    with pytest.raises(ValueError, match="unknown mapping"):
         AutoMapping(candidates=("pa", "magic")).fit(Xs, Xt)
-    with pytest.raises(TypeError, match="sequence of names"):
+    with pytest.raises(TypeError, match="sequence of mapping names"):
         AutoMapping(candidates="pa").fit(Xs, Xt)
     with pytest.raises(ValueError, match="n_splits"):
         AutoMapping(n_splits=1).fit(Xs, Xt)
@@ -140,7 +145,13 @@ def test_auto_mapping_bad_input():
         LocalGPMapping(base="identity").fit(Xs, Xt[:, :3])
     with pytest.raises(ValueError, match="base"):
         LocalGPMapping(base="cubic").fit(Xs, Xt)
-    est = AutoMapping(random_state=0).fit(Xs[:5], Xt[:5])  # too few pairs to hold any out
+    width = Xs.shape[1]
+    # An affine map of `width` columns needs width + 1 pairs: fewer are refused, by number.
+    with pytest.raises(ValueError, match=f"needs at least {width + 1} pairs"):
+        AutoMapping(random_state=0).fit(Xs[:width], Xt[:width])
+    with pytest.raises(ValueError, match=f"needs at least {width + 1} pairs"):
+        Procrustes().fit(Xs[:width], Xt[:width])
+    est = AutoMapping(random_state=0).fit(Xs[: width + 1], Xt[: width + 1])  # none held out
     assert est.best_ == "pa" and est.n_validation_ == 0
 
 
@@ -186,10 +197,12 @@ def test_auto_support_is_the_chosen_candidates():
     rng = np.random.default_rng(0)
     S = rng.normal(size=(60, 3))
     linear = AutoMapping(candidates=("pa",), random_state=0).fit(S, S @ rng.normal(size=(3, 3)))
-    assert not hasattr(linear, "support")  # PA has no support score
+    assert not linear.has_support  # PA has no support score
+    with pytest.raises(NotImplementedError, match="'pa' has no support score"):
+        linear.support(S)
     Xs, Xt = _pairs(100)
     auto = AutoMapping(candidates=("pa", "gp_identity"), random_state=0).fit(Xs, Xt)
-    assert auto.best_ == "gp_identity"
+    assert auto.best_ == "gp_identity" and auto.has_support
     far = Xs.copy()
     far[:, :2] += 6.0
     assert auto.support(far).far.all()

@@ -49,7 +49,8 @@ def test_same_numbers_with_two_jobs(serial):
 
 
 def test_same_numbers_on_a_dask_cluster(serial):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # extra 'dask', which make always installs: never a quiet skip
+
     with (
         distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None

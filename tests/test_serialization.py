@@ -12,7 +12,7 @@ import pytest
 
 from local_procrustes import LWPR, LocalProcrustes, Procrustes, load
 from local_procrustes._serialization import FORMAT_VERSION, array_digest
-from local_procrustes.io import _MODEL_CLASSES, write_table
+from local_procrustes.io import model_classes, write_table
 from local_procrustes.runner import atomic_save_npz, atomic_write_text
 
 RNG = np.random.default_rng(0)
@@ -46,6 +46,26 @@ def _factories():
     }
 
 
+def _ur5_dynamics(n=40):
+    """States [q, qd, qdd] of a UR5 and their torques under its description (Pinocchio)."""
+    from local_procrustes.robots.dynamics import ArmDynamics
+
+    arm = ArmDynamics("ur5")
+    rng = np.random.default_rng(5)
+    X = rng.uniform(-1.0, 1.0, size=(n, 3 * arm.n_joints))
+    nj = arm.n_joints
+    return X, arm.inverse_dynamics(X[:, :nj], X[:, nj : 2 * nj], X[:, 2 * nj :])
+
+
+def _ur_pairs(n=30):
+    """Rows [q, x, y, z] of a UR5 and a UR10 given the same joint angles (a chain's rows)."""
+    from local_procrustes.robots import load_description
+
+    q = np.random.default_rng(3).uniform(-1.5, 1.5, size=(n, 6))
+    ur5, ur10 = load_description("ur5"), load_description("ur10")
+    return np.column_stack([q, ur5.fk(q)]), np.column_stack([q, ur10.fk(q)])
+
+
 def _models(names=None):
     """One fitted model of every class with save(), and the input it predicts from."""
     factories = _factories()
@@ -56,9 +76,19 @@ def _models(names=None):
     }
 
 
+def _loadable() -> list[str]:
+    """The classes io.load knows from the modules below it (goal babbling's, above io in the
+    layers, register when local_procrustes.babbling is imported: their own tests cover them)."""
+    return sorted(
+        name
+        for name, cls in model_classes().items()
+        if not cls.__module__.startswith("local_procrustes.babbling")
+    )
+
+
 def test_every_loadable_class_is_fuzzed():
     # a new estimator with save() must be registered in io and get a factory here
-    assert set(_factories()) == set(_MODEL_CLASSES)
+    assert set(_factories()) == set(_loadable())
 
 
 @pytest.fixture(scope="module")
@@ -238,7 +268,7 @@ def _zip(content):
     return buffer.getvalue()
 
 
-@pytest.mark.parametrize("name", sorted(_MODEL_CLASSES))
+@pytest.mark.parametrize("name", _loadable())
 def test_fuzz_every_corruption_is_refused_or_harmless(saved, tmp_path, name):
     path, expected, X = saved[name]
     data, content = path.read_bytes(), members(path)

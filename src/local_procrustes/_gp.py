@@ -1,8 +1,8 @@
-"""The marginal likelihood of a Gaussian process with an ARD squared-exponential kernel.
+"""The one GP core: ARD marginal likelihood, hyperparameter fitting, the jittered solve.
 
-One function, used by every GP of the package whose hyperparameters are
-fitted here (the GP correction of :mod:`local_procrustes.mappings.gp` and the
-inverse-dynamics GPs of :mod:`local_procrustes.models.dynamics`): the kernel
+Used by every GP of the package whose hyperparameters are fitted here (the GP
+correction of :mod:`local_procrustes.mappings.gp` and the inverse-dynamics GPs of
+:mod:`local_procrustes.models.dynamics`): the kernel
 
     k(x, x') = a · exp(-½ Σ_d (x_d - x'_d)² / l_d²) + (σ² + j_abs + j_rel · a) δ(x, x')
 
@@ -12,17 +12,39 @@ RBF + WhiteKernel``). Written by hand rather than through scikit-learn's
 an (n, n, d) tensor and clones the kernel on every call: at the few hundred
 rows and 6-24 inputs used here that made it 5-10x slower (80 % of a dynamics
 run). The gradient of the length scales is two matrix products for all d at once.
+
+:func:`fit_ard_hyperparameters` runs L-BFGS-B on that likelihood within bounds
+(:data:`MAPPING_BOUNDS`, :data:`DYNAMICS_BOUNDS`, each saying why) and checks how
+the optimiser stopped: a start that ends on its iteration cap instead of its
+tolerance gets a :class:`GPConvergenceWarning` (or a ``RuntimeError`` with
+``on_cap='raise'``), because a cap-stopped optimum moves with rounding.
+:func:`solve_jittered` is the Cholesky solve of a kernel matrix whose jitter
+grows until the factorisation succeeds.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from scipy import linalg, optimize
 from scipy.linalg import lapack
 
-__all__ = ["ard_negative_log_likelihood"]
+__all__ = [
+    "DYNAMICS_BOUNDS",
+    "MAPPING_BOUNDS",
+    "RELATIVE_JITTER",
+    "SKLEARN_ALPHA",
+    "ARDBounds",
+    "GPConvergenceWarning",
+    "HyperparameterFit",
+    "ard_negative_log_likelihood",
+    "fit_ard_hyperparameters",
+    "solve_jittered",
+]
 
 _LOG_2PI = math.log(2.0 * math.pi)
 _FAILED = 1e300
@@ -143,3 +165,169 @@ def _gradient_weights(inv: np.ndarray, outer: np.ndarray, signal: np.ndarray, m:
                 row_sums[i] += v
                 row_sums[j] += v
     return inv, row_sums, trace
+
+
+class GPConvergenceWarning(UserWarning):
+    """L-BFGS-B stopped a GP's hyperparameter search on its iteration cap, not its tolerance."""
+
+
+class ARDBounds(NamedTuple):
+    """Bounds of the amplitude ``a``, the length scales ``l_d`` and the noise ``σ²`` (not logs)."""
+
+    amplitude: tuple[float, float]
+    length: tuple[float, float]
+    noise: tuple[float, float]
+
+    def log_bounds(self, d: int) -> list[tuple[float, float]]:
+        """The L-BFGS-B bounds of ``θ = log [a, l_1..l_d, σ²]``."""
+        log = [(math.log(lo), math.log(hi)) for lo, hi in self]
+        return [log[0]] + [log[1]] * d + [log[2]]
+
+
+# Both GPs see standardised inputs (unit spread per column) and standardised targets (unit
+# variance), so the bounds are in those units. The amplitude's (1e-3, 1e3) is
+# scikit-learn's ConstantKernel default: a signal variance 1000x away from the data's is
+# no longer a model of them. The lower length scale 1e-2 (1 % of a column's spread) is
+# below the spacing of any few hundred rows: shorter scales would interpolate noise.
+MAPPING_BOUNDS = ARDBounds(amplitude=(1e-3, 1e3), length=(1e-2, 1e5), noise=(1e-12, 1.0))
+"""The GP correction of :mod:`local_procrustes.mappings.gp`. The length scales reach 1e5:
+a residual that is linear in a column (PA's leftover) is best fitted with that column's
+scale far beyond the data, and 1e5 spreads makes its kernel flat to 5e-11. The noise
+reaches 1e-12 of the targets' variance: the pairs are often noise-free (forward
+kinematics), and :data:`RELATIVE_JITTER` keeps the factorisation well posed there."""
+DYNAMICS_BOUNDS = ARDBounds(amplitude=(1e-3, 1e3), length=(1e-2, 1e3), noise=(1e-8, 1.0))
+"""The inverse-dynamics GPs of :mod:`local_procrustes.models.dynamics`: scikit-learn's
+default RBF and WhiteKernel bounds except the noise's floor (1e-8, not 1e-5), the
+protocol those learners were measured with. Torques are measured with sensor noise, so
+the noise never needs to run lower; the length scales stop at 1e3 spreads (flat to 5e-7)."""
+RELATIVE_JITTER = 1e-10
+"""Jitter of the mapping GP, relative to the amplitude: with the noise at its floor, it
+keeps the Cholesky factorisation of a 1000-row kernel well-conditioned (cond <~ 1e10)."""
+SKLEARN_ALPHA = 1e-10
+"""The absolute jitter of scikit-learn's ``GaussianProcessRegressor`` (its ``alpha``),
+which the dynamics GPs keep (their noise floor 1e-8 already conditions the kernel)."""
+
+
+class HyperparameterFit(NamedTuple):
+    """The result of :func:`fit_ard_hyperparameters`."""
+
+    theta: np.ndarray
+    """``log [a, l_1..l_d, σ²]`` of the best start."""
+    value: float
+    """The negative log marginal likelihood there."""
+    n_iter: int
+    """Most iterations any start took."""
+    converged: bool
+    """Whether every start stopped on the optimiser's tolerance (not its iteration cap)."""
+
+
+def fit_ard_hyperparameters(
+    X: np.ndarray,
+    Y: np.ndarray,
+    theta0: np.ndarray,
+    bounds: ARDBounds,
+    *,
+    jitter: float = 0.0,
+    relative_jitter: float = 0.0,
+    constant: bool = False,
+    max_iter: int = 200,
+    n_restarts: int = 0,
+    seed: int | None = None,
+    on_cap: str = "warn",
+    who: str = "GP",
+) -> HyperparameterFit:
+    """Maximum-likelihood ``θ`` of :func:`ard_negative_log_likelihood` by L-BFGS-B.
+
+    One start from `theta0` plus `n_restarts` starts drawn uniformly in the log
+    bounds from ``RandomState(seed)`` (scikit-learn's protocol); the best start wins.
+
+    Parameters
+    ----------
+    X, Y : ndarray
+        Standardised inputs (n, d) and targets (n,) or (n, m).
+    theta0 : ndarray of shape (d + 2,)
+    bounds : ARDBounds
+    jitter, relative_jitter, constant
+        As in :func:`ard_negative_log_likelihood`.
+    max_iter : int
+        Iterations a start (the cap; the stop should be L-BFGS-B's tolerance).
+    n_restarts : int
+    seed : int or None
+        Seeds the restarts.
+    on_cap : {'warn', 'raise', 'ignore'}
+        What a start ending on `max_iter` does: a :class:`GPConvergenceWarning`,
+        a ``RuntimeError``, or nothing (``converged`` still says it).
+    who : str
+        Named in the warning.
+
+    Returns
+    -------
+    HyperparameterFit
+    """
+    if on_cap not in ("warn", "raise", "ignore"):
+        raise ValueError(f"on_cap must be 'warn', 'raise' or 'ignore'; got {on_cap!r}.")
+    log_bounds = bounds.log_bounds(X.shape[1])
+    starts = [np.asarray(theta0, dtype=np.float64)]
+    if n_restarts:
+        rng = np.random.RandomState(seed)
+        box = np.array(log_bounds)
+        starts += [rng.uniform(box[:, 0], box[:, 1]) for _ in range(n_restarts)]
+
+    def objective(theta):
+        return ard_negative_log_likelihood(
+            theta, X, Y, jitter=jitter, relative_jitter=relative_jitter, constant=constant
+        )
+
+    best, best_value, most, capped = None, np.inf, 0, 0
+    for start in starts:
+        res = optimize.minimize(
+            objective,
+            start,
+            jac=True,
+            method="L-BFGS-B",
+            bounds=log_bounds,
+            options={"maxiter": max_iter},
+        )
+        most = max(most, int(res.nit))
+        # L-BFGS-B's status 1: the iteration (or evaluation) limit was reached.
+        capped += int(res.status == 1)
+        if best is None or res.fun < best_value:
+            best, best_value = res.x, float(res.fun)
+    if capped and on_cap != "ignore":
+        message = (
+            f"{who}: L-BFGS-B stopped {capped} of {len(starts)} hyperparameter start(s) on "
+            f"its iteration cap (max_iter={max_iter}) before its tolerance; the fitted "
+            "kernel then moves with rounding. Raise max_iter."
+        )
+        if on_cap == "raise":
+            raise RuntimeError(message)
+        warnings.warn(message, GPConvergenceWarning, stacklevel=3)
+    return HyperparameterFit(best, best_value, most, capped == 0)
+
+
+def solve_jittered(
+    K: np.ndarray, Y: np.ndarray, diagonal, jitter: float, *, tries: int = 4
+) -> np.ndarray:
+    """``(K + diag(diagonal + jitter))⁻¹ Y`` by Cholesky; the jitter grows 100x a failed try.
+
+    Duplicated training rows make ``K`` singular; with the noise at its lower
+    bound the first jitter may not be enough. `K` is not modified.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If the matrix is not positive definite even with ``jitter · 100^(tries-1)``.
+    """
+    for _ in range(tries):
+        A = K.copy()
+        A[np.diag_indices_from(A)] += diagonal + jitter
+        try:
+            factor = linalg.cho_factor(A, lower=True, check_finite=False)
+        except linalg.LinAlgError:
+            jitter *= 100.0
+            continue
+        return linalg.cho_solve(factor, Y, check_finite=False)
+    raise linalg.LinAlgError(
+        "the GP kernel matrix is not positive definite even with jitter "
+        f"{jitter / 100.0:.3g}: are many training rows repeated?"
+    )

@@ -324,6 +324,27 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+_SAVED_CLASSES: dict[str, type] = {}
+
+
+def serializable_class(name: str) -> type:
+    """The package's saveable class named `name` in a model file (never imported from the file).
+
+    Every class of the package that derives from :class:`SerializableMixin`
+    registers itself when its module is imported: this is the one table of
+    the classes a file may name (:func:`local_procrustes.load` imports the
+    package's model modules first).
+    """
+    if not isinstance(name, str) or name not in _SAVED_CLASSES:
+        raise ValueError(f"unknown model class {name!r}; known classes: {sorted(_SAVED_CLASSES)}")
+    return _SAVED_CLASSES[name]
+
+
+def serializable_classes() -> dict[str, type]:
+    """Name -> class of every saveable class registered so far."""
+    return dict(_SAVED_CLASSES)
+
+
 class SerializableMixin:
     """`save`/`load` for estimators that implement the two state hooks.
 
@@ -332,6 +353,16 @@ class SerializableMixin:
     ``get_params()``. Parameters must be JSON values (numbers, strings, None,
     lists); `random_state` is saved only when it is an integer or None.
     """
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # Only the package's own concrete classes: a user's subclass must not shadow them.
+        if (
+            cls.__module__.startswith("local_procrustes.")
+            and not cls.__name__.startswith("_")
+            and not cls.__dict__.get("_abstract", False)
+        ):
+            _SAVED_CLASSES.setdefault(cls.__name__, cls)
 
     def save(self, path: str | os.PathLike) -> None:
         """Save the fitted model to `path` in the safe ``.npz`` format.

@@ -32,16 +32,29 @@ from pathlib import Path
 
 import numpy as np
 
-from ._serialization import _umask, atomic_write_bytes, read_model
+from ._serialization import (
+    _umask,
+    atomic_write_bytes,
+    read_model,
+    serializable_class,
+    serializable_classes,
+)
 
-# Class name in the file -> (module, attribute). Only these can be loaded.
-_MODEL_CLASSES = {
-    "Procrustes": ("local_procrustes.procrustes", "Procrustes"),
-    "LocalProcrustes": ("local_procrustes.local", "LocalProcrustes"),
-    "LWPR": ("local_procrustes.models.lwpr", "LWPR"),
-    "LocalGPMapping": ("local_procrustes.mappings.gp", "LocalGPMapping"),
-    "AutoMapping": ("local_procrustes.mappings.auto", "AutoMapping"),
-}
+# The modules whose classes a model file may name: importing them registers every saveable
+# class of the package (``_serialization.serializable_class``, the one table of classes).
+_MODEL_MODULES = (
+    "local_procrustes.procrustes",
+    "local_procrustes.local",
+    "local_procrustes.models",
+    "local_procrustes.mappings",
+)
+
+
+def model_classes() -> dict[str, type]:
+    """Name -> class of every model class :func:`load` can rebuild."""
+    for module in _MODEL_MODULES:
+        import_module(module)
+    return serializable_classes()
 
 
 def load(path: str | os.PathLike):
@@ -67,13 +80,11 @@ def load(path: str | os.PathLike):
         unknown class.
     """
     class_name, params, state, arrays = read_model(path)
-    if class_name not in _MODEL_CLASSES:
-        raise ValueError(
-            f"{path} holds a model of unknown class {class_name!r}; "
-            f"known classes: {sorted(_MODEL_CLASSES)}"
-        )
-    module, attr = _MODEL_CLASSES[class_name]
-    cls = getattr(import_module(module), attr)
+    model_classes()
+    try:
+        cls = serializable_class(class_name)
+    except ValueError as err:
+        raise ValueError(f"{path} holds a model of {err}") from None
     return cls._from_saved(params, state, arrays, path)
 
 
@@ -256,7 +267,7 @@ class Table:
         if columns is not None:
             if len(columns) == 0:
                 raise ValueError("columns must name at least one column")
-            self._idx = _column_indices(columns, all_names, path)
+            self._idx = column_indices(columns, all_names, path)
         else:
             self._idx = list(range(len(all_names)))
         self.names = [all_names[j] for j in self._idx]
@@ -358,7 +369,38 @@ def _open_npy(path: Path) -> np.ndarray:
     return arr
 
 
-def _column_indices(spec: Sequence[str | int], names: list[str], path) -> list[int]:
+def column_indices(
+    spec: Sequence[str | int], names: Sequence[str], where: str | os.PathLike = "the table"
+) -> list[int]:
+    """0-based indices of the columns that `spec` chooses among a table's columns `names`.
+
+    The one column selection of the package: :func:`open_table` / :func:`read_table`
+    use it on a file's header, ``lpa pair --match`` on the columns already chosen.
+
+    Parameters
+    ----------
+    spec : sequence of str or int
+        Column names, or 0-based indices (ints or their text, e.g. ``"3"``;
+        negative ones count from the end). A name wins over an index: a column
+        named ``"3"`` is that column.
+    names : sequence of str
+        The table's column names, in order.
+    where : str or path-like, default='the table'
+        How error messages name the table (e.g. its path).
+
+    Returns
+    -------
+    list of int
+        One index a column of `spec`, in its order.
+
+    Raises
+    ------
+    ValueError
+        If a name is not a column, an index is out of range, or a column is
+        chosen twice.
+    """
+    names = list(names)
+    path = where
     out = []
     for item in spec:
         if isinstance(item, str) and item in names:

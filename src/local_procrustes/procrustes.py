@@ -13,10 +13,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from sklearn.base import BaseEstimator, RegressorMixin
-from sklearn.utils.validation import check_is_fitted
 
 from ._linalg import ProcrustesResult, WhiteningResult, fit_procrustes, whiten
+from ._mapping import MappingEstimator, register_mapping
 from ._projection import (
     Projection,
     check_shared_dim,
@@ -27,14 +26,7 @@ from ._projection import (
     projections_from_state,
     projections_state,
 )
-from ._serialization import SerializableMixin
-from ._validation import (
-    as_2d_float,
-    check_n_features,
-    check_paired,
-    check_real,
-    check_target_present,
-)
+from ._validation import check_real
 
 __all__ = [
     "Procrustes",
@@ -72,7 +64,7 @@ def fit_shared_procrustes(
     return SharedProcrustesFit(fit, src, tgt, coef, intercept)
 
 
-class Procrustes(SerializableMixin, RegressorMixin, BaseEstimator):
+class Procrustes(MappingEstimator):
     """Linear Procrustes Analysis between row-paired source and target data.
 
     Each side is centred and whitened (eqs. 1–2), the whitened sides are
@@ -139,25 +131,12 @@ class Procrustes(SerializableMixin, RegressorMixin, BaseEstimator):
         check_real(self.reg, "reg", low=0.0, low_inclusive=False, high=1.0)
         check_shared_params(self.shared_dim)
 
-    def fit(self, X_source, X_target) -> Procrustes:
-        """Fit the map on row-paired data.
+    def _min_pairs(self, n_source: int, n_target: int) -> int:
+        # An affine map of n_source inputs has n_source + 1 unknowns a target column:
+        # fewer pairs leave it undetermined (the minimum-norm solution is then arbitrary).
+        return (self.shared_dim or n_source) + 1
 
-        Parameters
-        ----------
-        X_source : array-like of shape (n_samples, n_source)
-            Source rows.
-        X_target : array-like of shape (n_samples, n_target) or (n_samples,)
-            Target rows, row-paired with `X_source`. The paper's setting has
-            ``n_target == n_source``; other widths give the rectangular
-            least-squares map.
-
-        Returns
-        -------
-        self : Procrustes
-        """
-        self._validate_params()
-        check_target_present(X_target, type(self).__name__)
-        Xs, Xt, self._target_1d = check_paired(X_source, X_target, min_rows=2)
+    def _fit(self, Xs: np.ndarray, Xt: np.ndarray) -> None:
         self.shared_projection_source_ = self.shared_projection_target_ = None
         if self.shared_dim is None:
             result = fit_procrustes(Xs, Xt, self.reg)
@@ -175,27 +154,12 @@ class Procrustes(SerializableMixin, RegressorMixin, BaseEstimator):
         self.A_ = result.A
         self.coef_ = result.coef
         self.intercept_ = result.intercept
-        self.n_features_in_ = Xs.shape[1]
-        self.n_targets_ = Xt.shape[1]
-        return self
 
-    def predict(self, X_source) -> np.ndarray:
-        """Map source rows into the target space.
+    def _predict(self, X: np.ndarray) -> np.ndarray:
+        return X @ self.coef_.T + self.intercept_
 
-        Parameters
-        ----------
-        X_source : array-like of shape (n_queries, n_source)
-
-        Returns
-        -------
-        X_target : ndarray of shape (n_queries, n_target)
-            (or (n_queries,) when the model was fitted on a 1-D target).
-        """
-        check_is_fitted(self)
-        X = as_2d_float(X_source, "X_source")
-        check_n_features(X, self.n_features_in_, type(self).__name__)
-        out = X @ self.coef_.T + self.intercept_
-        return out[:, 0] if self._target_1d else out
+    def _describe(self) -> dict:
+        return {"map": "one affine map (PA)"}
 
     # -- persistence hooks (see _serialization.SerializableMixin) ---------------
     _ARRAYS = (
@@ -209,27 +173,19 @@ class Procrustes(SerializableMixin, RegressorMixin, BaseEstimator):
         "intercept_",
     )
 
-    def _get_state(self):
-        state = {
-            "n_features_in_": self.n_features_in_,
-            "n_targets_": self.n_targets_,
-            "target_1d": self._target_1d,
-        }
+    def _state(self):
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
         shared = None
         if self.shared_projection_source_ is not None:
             shared = (self.shared_projection_source_, self.shared_projection_target_)
+        state = {}
         state["shared"], shared_arrays = projections_state({"shared": shared})
         arrays.update(shared_arrays)
-        self._columns_state(state)
         return state, arrays
 
-    def _set_state(self, state, arrays):
+    def _load_state(self, state, arrays):
         for name in self._ARRAYS:
             setattr(self, name, np.asarray(arrays[name], dtype=np.float64))
-        self.n_features_in_ = int(state["n_features_in_"])
-        self.n_targets_ = int(state["n_targets_"])
-        self._target_1d = bool(state["target_1d"])
         if self.coef_.shape != (self.n_targets_, self.n_features_in_):
             raise ValueError("coef_ does not match the stored widths")
         projections, _ = projections_from_state(
@@ -238,10 +194,8 @@ class Procrustes(SerializableMixin, RegressorMixin, BaseEstimator):
         self.shared_projection_source_, self.shared_projection_target_ = projections.get(
             "shared", (None, None)
         )
-        self._restore_columns(state)
 
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.multi_output = True
-        tags.target_tags.required = True
-        return tags
+
+@register_mapping("pa", "linear Procrustes Analysis (Bocsi et al. 2013): one affine map")
+def _make_pa(width, random_state, **params) -> Procrustes:
+    return Procrustes(**params)

@@ -24,20 +24,21 @@ The no-transfer model (target samples only) and the ground-truth model
 
 All errors are Euclidean: an RMSE is ``sqrt(mean_i ||e_i||^2)`` over points.
 
-Support gate: with ``min_support=q`` (LPA mappings only),
-:func:`_select_transferred` keeps only the transferred rows whose source
-log-likelihood under the mapping's source mixture (eq. 6) is at least the
-``q``-quantile of the training pairs' own log-likelihoods (the rule of
+Support gate: with ``min_support=q`` (any mapping with a support score),
+:func:`support_gate` keeps only the transferred rows whose source support
+(for LPA the log-likelihood under the source mixture, eq. 6) is at least the
+``q``-quantile of the training pairs' own scores (the rule of
 :meth:`LocalProcrustes.support_threshold`): about a share ``q`` of points
 distributed like the pairs is dropped, and so is every point in a region the
-pairs do not reach. The kept share is reported as ``TransferResult.kept_fraction``.
+pairs do not reach. ``lpa transfer --min-support`` applies the same function.
+The kept share is reported as ``TransferResult.kept_fraction``.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
-from typing import Any, Literal, NamedTuple
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
 from sklearn.base import clone
@@ -214,39 +215,29 @@ DEFAULT_MAPPING = "auto"
 and GP-corrected maps (measured best on real arms, BENCHMARKS.md "Real arms"); pass
 ``mapping="auto"`` to :func:`transfer_and_evaluate`."""
 
-_MAPPINGS = ("auto", "pa", "lpa", "gp")
-
 
 def make_mapping(name: str = DEFAULT_MAPPING, **params):
-    """A mapping estimator by name.
+    """A mapping estimator by its registered name (:func:`local_procrustes.mappings.make_mapping`).
 
     Parameters
     ----------
-    name : {'auto', 'pa', 'lpa', 'gp'}, default='auto'
-        ``'auto'``: :class:`~local_procrustes.mappings.AutoMapping` (the
-        default); ``'pa'``: :class:`~local_procrustes.Procrustes`; ``'lpa'``:
-        :class:`~local_procrustes.LocalProcrustes` as the paper defines it;
-        ``'gp'``: :class:`~local_procrustes.mappings.LocalGPMapping`.
+    name : str, default='auto'
+        One of :func:`local_procrustes.mappings.mapping_names`: ``'auto'``
+        (:class:`~local_procrustes.mappings.AutoMapping`, the default),
+        ``'pa'`` (:class:`~local_procrustes.Procrustes`), ``'lpa'``
+        (:class:`~local_procrustes.LocalProcrustes` as the paper defines it),
+        ``'gp'`` (:class:`~local_procrustes.mappings.LocalGPMapping`), …
     **params
-        Constructor parameters.
+        Constructor parameters (``width=`` for the names that need the row width).
 
     Returns
     -------
     estimator
         An unfitted mapping estimator.
     """
-    check_choice(name, "mapping", _MAPPINGS)
-    if name == "pa":
-        from .procrustes import Procrustes
+    from .mappings import make_mapping as _make
 
-        return Procrustes(**params)
-    if name == "lpa":
-        from .local import LocalProcrustes
-
-        return LocalProcrustes(**params)
-    from .mappings import AutoMapping, LocalGPMapping
-
-    return (AutoMapping if name == "auto" else LocalGPMapping)(**params)
+    return _make(name, **params)
 
 
 def _check_n_joints(n_joints: int, width: int) -> None:
@@ -258,20 +249,87 @@ def _check_n_joints(n_joints: int, width: int) -> None:
         )
 
 
+class SupportGate(NamedTuple):
+    """Which rows a support gate keeps (:func:`support_gate`)."""
+
+    keep: np.ndarray
+    """Boolean mask of the rows whose support reaches the threshold."""
+    log_likelihood: np.ndarray
+    """Every row's support score (``mapping.support(X).log_likelihood``)."""
+    threshold: float
+    """The support score a row needs to be kept."""
+
+
+def support_gate(
+    mapping,
+    X_source,
+    quantile: float | None = None,
+    *,
+    log_likelihood: float | None = None,
+) -> SupportGate:
+    """Keep the source rows that the mapping's training pairs back well enough.
+
+    One rule for every mapping with a support score (``mapping.has_support``:
+    LPA's source mixture, the GP mapping's distance to its pairs, an
+    :class:`~local_procrustes.mappings.AutoMapping` whose chosen candidate has
+    one): a row is kept when ``mapping.support(X).log_likelihood`` reaches the
+    threshold, which is ``mapping.support_threshold(quantile)`` (a quantile of
+    the training pairs' own scores, so that about a share `quantile` of points
+    distributed like the pairs is dropped, and every point far from them) or
+    the score `log_likelihood` itself.
+
+    Parameters
+    ----------
+    mapping : fitted mapping estimator
+        A mapping with a support score.
+    X_source : array-like of shape (n_rows, n_source)
+        Source rows to gate.
+    quantile : float in [0, 1], optional
+        The threshold as a quantile of the training pairs' support.
+    log_likelihood : float, optional
+        The threshold as a (finite) support score. Give exactly one of
+        `quantile` and `log_likelihood`.
+
+    Returns
+    -------
+    SupportGate
+        ``keep`` (bool mask), ``log_likelihood`` (every row's score) and
+        ``threshold``.
+
+    Raises
+    ------
+    ValueError
+        If the mapping has no support score, if not exactly one threshold is
+        given, or if `log_likelihood` is not finite (NaN would keep no row).
+    """
+    if (quantile is None) == (log_likelihood is None):
+        raise ValueError("give exactly one of quantile and log_likelihood for the support gate")
+    if not getattr(mapping, "has_support", False):
+        raise ValueError(
+            "a support gate needs a mapping with a support score (LPA's source mixture, the "
+            f"GP mapping's distance to its pairs); {type(mapping).__name__} has none"
+        )
+    if quantile is not None:
+        check_real(quantile, "quantile", low=0.0, high=1.0)
+        threshold = float(mapping.support_threshold(quantile))
+    else:
+        check_real(log_likelihood, "log_likelihood")
+        threshold = float(log_likelihood)
+    scores = np.asarray(mapping.support(X_source).log_likelihood, dtype=float)
+    return SupportGate(scores >= threshold, scores, threshold)
+
+
 def _select_transferred(
     mapping, Z_source: np.ndarray, Z_transferred: np.ndarray, min_support: float | None = None
 ) -> np.ndarray:
     """Boolean mask of the transferred rows that train the target model.
 
-    Keeps every row without a gate; with ``min_support=q``, the rows whose
-    source support reaches the ``q``-quantile of the training pairs' own
-    support (see the module docstring).
+    Keeps every row without a gate; with ``min_support=q``, the rows of
+    :func:`support_gate` at the quantile ``q`` (see the module docstring).
     """
     if min_support is None:
         return np.ones(Z_transferred.shape[0], dtype=bool)
-    from .local._active import support_gate
-
-    return support_gate(mapping, Z_source, quantile=min_support)[0]
+    return support_gate(mapping, Z_source, min_support).keep
 
 
 def _fit_model(learner, theta: np.ndarray, x: np.ndarray):
@@ -545,18 +603,41 @@ def ground_truth(
     )
 
 
+# -- learning the target's model, with a verdict (issue 24) ---------------------------------------
+# Implemented in :mod:`local_procrustes.models.learn` (this module is at its size limit) and
+# loaded on first use: importing it pulls in the learners (LWPR's numba kernels), which
+# plain transfers do not need.
+_LEARN_NAMES = ("DEFAULT_LEARNER", "LearnResult", "LearnVerdict", "learn_target_model")
+if TYPE_CHECKING:
+    from .models.learn import DEFAULT_LEARNER, LearnResult, LearnVerdict, learn_target_model
+
+
+def __getattr__(name: str):
+    if name in _LEARN_NAMES:
+        from .models import learn
+
+        return getattr(learn, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = [
+    "DEFAULT_LEARNER",
     "DEFAULT_MAPPING",
     "PAPER_LWPR_PARAMS",
     "SUCCESS_THRESHOLD",
+    "LearnResult",
+    "LearnVerdict",
     "MappingScores",
     "ModelScores",
+    "SupportGate",
     "TransferResult",
     "ground_truth",
+    "learn_target_model",
     "make_learner",
     "make_mapping",
     "mapping_scores",
     "model_scores",
     "no_transfer",
+    "support_gate",
     "transfer_and_evaluate",
 ]

@@ -43,21 +43,38 @@ def test_warp_pauses_rate_and_late_start_are_recovered():
 
 
 def test_path_cells_when_not_one_to_one():
-    S = _path(np.linspace(0, 1, 100))
-    T = _path(np.linspace(0, 1, 300))
-    found = pair_by_time(S, T, max_offset=0.0, one_to_one=False)
-    # Every target sample lies on the warping path: DTW aligns all samples of both logs.
+    s_src, s_tgt = np.linspace(0, 1, 100), np.linspace(0, 1, 300)
+    found = pair_by_time(_path(s_src), _path(s_tgt), max_offset=0.0, one_to_one=False)
+    i, j = found.source_index, found.target_index
+    # The cells of a warping path: from the first samples to the last, each step one row
+    # of either log or both, never back, so every sample of both logs is on it.
+    assert (i[0], j[0], i[-1], j[-1]) == (0, 0, 99, 299)
+    di, dj = np.diff(i), np.diff(j)
+    assert np.isin(di, (0, 1)).all() and np.isin(dj, (0, 1)).all() and (di + dj >= 1).all()
     assert found.fraction_target == 1.0 and found.fraction_source == 1.0
-    assert len(found) >= 300
+    # Both logs sample one curve: each target sample lies between two source samples
+    # and the path pairs it with one of them, at most one source spacing (1/99) away.
+    assert np.abs(s_src[i] - s_tgt[j]).max() <= 1 / 99
 
 
-def test_noise_lowers_confidence_of_outliers():
-    S = _path(np.linspace(0, 1, 300))
-    T = S.copy()
-    T[150] += 0.5  # one corrupted sample
-    found = pair_by_time(S, T, max_offset=0.0)
-    k = np.flatnonzero(found.target_index == 150)
-    assert k.size == 0 or found.confidence[k[0]] < 1e-6
+def test_a_corrupted_sample_gets_a_vanishing_confidence():
+    # Both logs carry noise (1e-3), so the robust scale σ of the aligned distances is the
+    # noise's; one target sample moved by 0.5 lies hundreds of σ from every source
+    # sample. The path cells (one_to_one=False, no interpolation, which would drop the
+    # kink) pair every target sample, so the corrupted one cannot escape by being left
+    # out: its confidence exp(-d²/2σ²) must vanish (< 1e-6 needs only d > 5.3 σ).
+    rng = np.random.default_rng(0)
+    clean = _path(np.linspace(0, 1, 300))
+    S = clean + rng.normal(scale=1e-3, size=clean.shape)
+    T = clean + rng.normal(scale=1e-3, size=clean.shape)
+    T[150] += 0.5
+    found = pair_by_time(S, T, max_offset=0.0, one_to_one=False, interpolate=False, smooth=None)
+    corrupted = found.target_index == 150
+    assert corrupted.any() and found.confidence[corrupted].max() < 1e-6
+    # The others agree as well as is typical: σ = 1.4826 x the median distance, so a pair
+    # at the median distance has confidence exp(-1 / (2 x 1.4826²)) = 0.797.
+    typical = np.exp(-0.5 / 1.4826**2)
+    assert abs(np.median(found.confidence[~corrupted]) - typical) < 0.05
 
 
 def test_bad_input():
@@ -393,3 +410,12 @@ def test_cli_smooth_option(tmp_path, capsys):
         assert main([*argv, "--smooth", value, "-o", str(out)]) == 2
         err = capsys.readouterr().err
         assert err.startswith("lpa pair: ") and "smooth must be" in err and not out.exists()
+
+
+def test_without_dtaidistance_the_error_names_the_extra(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "dtaidistance", None)  # `import dtaidistance` fails
+    signal = np.linspace(0, 1, 20)[:, None]
+    with pytest.raises(ImportError, match=r"optional extra 'correspondence': pip install"):
+        pair_by_time(signal, signal)

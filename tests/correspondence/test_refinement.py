@@ -1,9 +1,16 @@
 """The unpaired refinement's parts: the clouds' standardisation, the matching, the alternation."""
 
 import numpy as np
+import pytest
 
 from local_procrustes import Procrustes
-from local_procrustes.correspondence._refinement import Cloud, Matcher, refine
+from local_procrustes.correspondence._refinement import (
+    Alternation,
+    Cloud,
+    Matcher,
+    RefineOptions,
+    refine,
+)
 
 
 def test_the_tree_and_the_mapped_rows_share_one_standardisation():
@@ -45,9 +52,15 @@ def test_refine_recovers_an_affine_copy_from_rough_pairs():
     wrong = rng.choice(300, size=30, replace=False)
     rough[wrong] = rng.integers(0, 300, size=30)
     source, target = Cloud(X), Cloud(Y)
-    matcher = Matcher(target, "nearest", 300)
-    _, (j, *_), residual, n_iter, converged = refine(
-        Procrustes(), source, target, matcher, np.arange(300), (X, Y[rough]), None, 20, 1e-3
-    )
-    np.testing.assert_array_equal(j, truth)
-    assert converged and n_iter < 20 and residual < 1e-20  # stopped by the matches, not the cap
+    problem = Alternation(source, target, Matcher(target, "nearest", 300), np.arange(300))
+    options = RefineOptions(max_iter=20, tol=1e-3)
+    first = refine(Procrustes(), problem, options, first_pairs=(X, Y[rough]))
+    np.testing.assert_array_equal(first.matches[0], truth)
+    # Stopped by the matches, not the cap.
+    assert first.converged and first.n_iter < 20 and first.residual < 1e-20
+    # A later stage starts from those matches: already exact, one round confirms them.
+    again = refine(Procrustes(), problem, options, matches=first.matches)
+    np.testing.assert_array_equal(again.matches[0], truth)
+    assert again.n_iter == 1 and again.converged
+    with pytest.raises(ValueError, match="exactly one of first_pairs and matches"):
+        refine(Procrustes(), problem, options)

@@ -158,3 +158,26 @@ def test_bad_input(planted):
     for alignment, error in ((-1, ValueError), (3, ValueError), (0.5, TypeError)):
         with pytest.raises(error, match="alignment"):
             pair_unpaired(X, Y, alignment=alignment)
+
+
+def test_a_numpy_generator_is_accepted_and_deterministic(planted):
+    # The docstring promises int, RandomState, Generator or None. The same Generator state
+    # gives the same pairs, and the planted copy is recovered (as from the int seeds above).
+    X, Y, truth = planted
+    a, b = (
+        pair_unpaired(X, Y, mappings=Procrustes(), random_state=np.random.default_rng(7))
+        for _ in range(2)
+    )
+    np.testing.assert_array_equal(a.target_index, b.target_index)
+    np.testing.assert_array_equal(a.confidence, b.confidence)
+    np.testing.assert_array_equal(a.target_index[np.argsort(a.source_index)], truth)
+
+
+def test_without_pot_the_error_names_the_extra(monkeypatch):
+    import sys
+
+    from local_procrustes.correspondence import _gromov
+
+    monkeypatch.setitem(sys.modules, "ot", None)  # as if POT were not installed
+    with pytest.raises(ImportError, match="optional extra 'correspondence'"):
+        _gromov._ot()

@@ -30,18 +30,46 @@ def test_end_to_end_tiny(tmp_path, capsys):
     for r in curve_rows:
         assert int(r["n_candidates"]) == int(r["n_train"]) + int(r["n_unreachable"])
         assert math.isfinite(float(r["model_rmse"]))
-        if r["mapping"] in hetero.MAPPINGS:
-            assert math.isfinite(float(r["mapping_rmse_x"]))
-            assert math.isfinite(float(r["executed_rmse"]))
-    for r in rows:
-        if r["method"].endswith("/path"):
-            # A transferred path is never exact, and its worst point bounds its RMSE.
-            assert float(r["trajectory_max_error"]) >= float(r["trajectory_rmse"]) > 0
+    _check_mapping_accuracy(curve_rows, max(config.sizes))
     pngs = {p.stem for p in folder.glob("*.png")}
     assert {"hetero_mapping", "hetero_model", "hetero_trajectory"} <= pngs
     report = (folder / "report.md").read_text()
     assert "| paper claim | measured here | holds? |" in report
     assert "3-DoF -> 2-link" in report and "Panda -> UR5" in report
+
+
+# PA's executed RMSE on UR10 -> UR5 (J = 9) with 1 600 pairs: 9.9 mm (BENCHMARKS.md, "Different
+# numbers of joints", 1 000 held-out points), the error of the best affine map there.
+_PA_UR10_UR5_FLOOR = 9.9e-3
+
+
+def _check_mapping_accuracy(rows: list[dict], n: int) -> None:
+    """What the maths fixes about the mappings of the tiny run, at N = `n`."""
+    at = {(r["pair"], r["mapping"]): r for r in rows if int(r["n_train"]) == n}
+    for pair, mappings in (
+        ("ur10_ur5", hetero.MAPPINGS),
+        ("panda_ur5", ("lpa_full",)),
+    ):
+        for mapping in mappings:
+            # Position-matched pairs: both sides' x columns agree to workspace_pairs' IK
+            # tolerance (1e-10 m), on the pairs and on the held-out points. A map over the
+            # full widths (or J equal to both, a rotation) carries them onto themselves: a
+            # few 1e-10 m of error, below 1e-9 m.
+            assert float(at[(pair, mapping)]["mapping_rmse_x"]) < 1e-9, (pair, mapping)
+    # J = both widths (UR10 -> UR5, 9 -> 9): the projections are rotations that PA's whitening
+    # absorbs, so the global, per-cluster and full-width LPA are one map (BENCHMARKS.md).
+    lpa = [float(at[("ur10_ur5", m)]["executed_rmse"]) for m in ("lpa", "lpa_local", "lpa_full")]
+    assert max(lpa) - min(lpa) <= 1e-9 * max(lpa)
+    # Least squares with p = 10 coefficients a column (9 source columns, an intercept) on N
+    # pairs errs out of sample by E[MSE] = MSE_floor (1 + p / (N - p - 1)); the fitted map
+    # varies with the draw of pairs, so the excess is allowed twice over. The held-out RMSE
+    # over n_test points is itself an estimate: with max / RMSE <= 3 (1.8-2.3 on the paths
+    # transferred in BENCHMARKS.md), its relative standard error is at most
+    # 0.5 sqrt(3^2 - 1) / sqrt(n_test) (since E[e^4] <= max^2 E[e^2]); three are allowed.
+    p, n_test = 10, hetero.SCALES["tiny"].n_test
+    spread = 3 * 0.5 * math.sqrt(3**2 - 1) / math.sqrt(n_test)
+    high = _PA_UR10_UR5_FLOOR * math.sqrt(1 + 2 * p / (n - p - 1)) * (1 + spread)
+    assert float(at[("ur10_ur5", "pa")]["executed_rmse"]) <= high
 
 
 def test_planar_2link_ik_inverts_fk_and_flags_unreachable():

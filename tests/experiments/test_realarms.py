@@ -6,7 +6,7 @@ import pytest
 
 from local_procrustes.cli import main
 from local_procrustes.experiments import realarms
-from local_procrustes.mappings import CANDIDATES
+from local_procrustes.mappings import mapping_names
 
 pytest.importorskip("yourdfpy", reason="yourdfpy is not installed (extra 'urdf')")
 try:
@@ -33,7 +33,7 @@ def test_realarms_tiny_end_to_end(tmp_path, capsys):
     # gp_identity needs rows of one width: absent on the Panda -> UR5 (10 -> 9 columns) pair.
     assert not [r for r in rows if r["pair"] == "panda_ur5" and r["method"] == "gp_identity"]
     picked = {r["picked"] for r in rows if r["method"] == "auto"}
-    assert picked and picked <= set(CANDIDATES)
+    assert picked and picked <= set(mapping_names())
     png = folder / "realarms_data_efficiency.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     report = (folder / "report.md").read_text()

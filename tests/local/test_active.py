@@ -121,7 +121,7 @@ def test_gate_drops_points_outside_the_training_support():
         min_support=0.01,
     )
     assert result.kept_fraction == pytest.approx(np.mean(keep))
-    with pytest.raises(ValueError, match="needs a mapping with a source mixture"):
+    with pytest.raises(ValueError, match="needs a mapping with a support score"):
         transfer_and_evaluate(
             Procrustes(),
             data_s,

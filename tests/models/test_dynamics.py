@@ -1,11 +1,14 @@
 """Inverse-dynamics learners: the subset GP, the nominal model, the semiparametric model."""
 
+import warnings
+
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
+from local_procrustes._gp import GPConvergenceWarning
 from local_procrustes.models.dynamics import (
     _PREDICT_ROWS,
     RigidBodyModel,
@@ -13,6 +16,7 @@ from local_procrustes.models.dynamics import (
     SubsetGP,
     _ard_kernel,
 )
+from local_procrustes.robots.dynamics import ArmDynamics
 
 EPS = np.finfo(np.float64).eps
 
@@ -108,23 +112,23 @@ def test_subset_gp_errors():
         gp.predict(np.zeros((3, 5)))
 
 
-def test_semiparametric_adds_the_nominal_model():
+def test_semiparametric_learns_the_residual_of_the_nominal_model():
     X, Y = _smooth(60, 4)
 
     def nominal(Z):
         return Y.mean(0) + 0 * Z[:, :2] + np.column_stack([np.sin(2 * Z[:, 0]), np.zeros(len(Z))])
 
-    model = SemiparametricID(nominal, SubsetGP(n_optimise=40, n_active=60, random_state=0)).fit(
-        X, Y
-    )
-    residual = Y - nominal(X)
-    np.testing.assert_allclose(model.predict(X) - nominal(X), model.learner_.predict(X))
+    gp = SubsetGP(n_optimise=40, n_active=60, random_state=0)
+    model = SemiparametricID(nominal, gp).fit(X, Y)
+    # The learner is the same GP fitted on tau - nominal(x) alone: same seed, same numbers.
+    direct = SubsetGP(n_optimise=40, n_active=60, random_state=0).fit(X, Y - nominal(X))
+    Xt, _ = _smooth(30, 11)
+    np.testing.assert_array_equal(model.predict(Xt), nominal(Xt) + direct.predict(Xt))
     # With the exact model as nominal, the residual learner has nothing left to learn.
     exact = SemiparametricID(lambda Z: _smooth_fn(Z), SubsetGP(n_optimise=20, n_active=60)).fit(
         X, Y
     )
     np.testing.assert_allclose(exact.predict(X), Y, atol=1e-6 * np.abs(Y).max())
-    assert residual.shape == Y.shape
 
 
 def _smooth_fn(X):
@@ -133,16 +137,32 @@ def _smooth_fn(X):
 
 def test_source_model_is_a_feature():
     X, Y = _smooth(50, 5)
-    model = SemiparametricID(None, SubsetGP(n_optimise=20, n_active=50), source_model=_smooth_fn)
+    model = SemiparametricID(
+        None, SubsetGP(n_optimise=20, n_active=50, random_state=0), source_model=_smooth_fn
+    )
     model.fit(X, Y)
-    assert model.learner_.n_features_in_ == 4
+    # The learner sees [x, source(x)]: the same GP fitted on those columns gives its numbers.
+    widened = np.hstack([X, _smooth_fn(X)])
+    direct = SubsetGP(n_optimise=20, n_active=50, random_state=0).fit(widened, Y)
+    Xt, _ = _smooth(30, 12)
+    np.testing.assert_array_equal(
+        model.predict(Xt), direct.predict(np.hstack([Xt, _smooth_fn(Xt)]))
+    )
     with pytest.raises(NotFittedError):
         SemiparametricID().predict(X)
 
 
+def test_subset_gp_converges_on_its_tolerance():
+    X, Y = _smooth(150, 13)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", GPConvergenceWarning)
+        gp = SubsetGP(n_optimise=100, n_active=150, random_state=0).fit(X, Y)
+    assert gp.n_iter_ < gp.max_iter
+    with pytest.warns(GPConvergenceWarning, match="max_iter=2"):
+        SubsetGP(n_optimise=100, n_active=150, max_iter=2, random_state=0).fit(X, Y)
+
+
 def test_rigid_body_model_is_the_description():
-    pytest.importorskip("pinocchio")
-    from local_procrustes.robots.dynamics import ArmDynamics
 
     arm = ArmDynamics("ur5")
     rng = np.random.default_rng(0)
@@ -154,12 +174,12 @@ def test_rigid_body_model_is_the_description():
         RigidBodyModel(arm)(np.zeros((2, 17)))
 
 
+# 100 optimisation rows: the checks' data have 10 inputs, and on 40 rows the likelihood's
+# optimum interpolates them (noise at its floor), which scores below the checks' 0.5.
 @parametrize_with_checks(
     [
-        SubsetGP(n_optimise=40, n_active=100, max_iter=20, random_state=0),
-        SemiparametricID(
-            learner=SubsetGP(n_optimise=40, n_active=100, max_iter=20, random_state=0)
-        ),
+        SubsetGP(n_optimise=100, n_active=100, random_state=0),
+        SemiparametricID(learner=SubsetGP(n_optimise=100, n_active=100, random_state=0)),
     ],
     expected_failed_checks=lambda est: EXPECTED_FAILED,
 )

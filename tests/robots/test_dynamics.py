@@ -1,11 +1,10 @@
 """The arm simulator against Pinocchio's own identities, and its unmodelled effects."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
-pin = pytest.importorskip("pinocchio")
-
-from local_procrustes.robots.dynamics import (  # noqa: E402
+from local_procrustes.robots.dynamics import (
     ARMS,
     ArmDynamics,
     UnmodelledEffects,
@@ -28,17 +27,35 @@ def real_arm(request):
     return ArmDynamics(request.param, typical_effects(request.param, random_state=0))
 
 
-def test_rnea_equals_mass_matrix_form(real_arm):
-    """tau - friction = M(q) qdd + C(q, qd) qd + g(q) with M from CRBA, C qd + g from NLE."""
-    q, qd, qdd = _states(real_arm, 5, 1)
+def test_inverse_dynamics_is_the_lagrangian(real_arm):
+    """tau - friction = M qdd + dM/dt qd - ½ d(qdᵀ M qd)/dq + dV/dq (Euler-Lagrange).
+
+    Independent of RNEA: M from CRBA and V from the potential energy, their derivatives by
+    central differences (h = 1e-5 rad). Truncation is ~h²/6 times M's third derivative
+    (~1e-11) and rounding ~eps/h (~2e-11), relative to the torques; 1e-7 leaves three
+    orders of margin, while a missing payload or armature term is a 1e-2 relative error.
+    """
+    q, qd, qdd = _states(real_arm, 3, 1)
     tau = real_arm.inverse_dynamics(q, qd, qdd) - real_arm.friction(qd)
     model = real_arm.model_true
     data = model.createData()
+    h = 1e-5
+
+    def energy(qi):
+        return pin.computePotentialEnergy(model, data, qi)
+
+    mass = real_arm.mass_matrix
+    n = real_arm.n_joints
     for i in range(len(q)):
-        M = real_arm.mass_matrix(q[i])
-        nle = pin.nonLinearEffects(model, data, q[i], qd[i])
-        expected = M @ qdd[i] + nle
-        np.testing.assert_allclose(tau[i], expected, rtol=RTOL, atol=RTOL * np.abs(expected).max())
+        M_dot = (mass(q[i] + h * qd[i]) - mass(q[i] - h * qd[i])) / (2 * h)
+        grad_kinetic, grad_potential = np.empty(n), np.empty(n)
+        for k in range(n):
+            e = np.zeros(n)
+            e[k] = h
+            grad_kinetic[k] = 0.5 * qd[i] @ (mass(q[i] + e) - mass(q[i] - e)) @ qd[i] / (2 * h)
+            grad_potential[k] = (energy(q[i] + e) - energy(q[i] - e)) / (2 * h)
+        expected = mass(q[i]) @ qdd[i] + M_dot @ qd[i] - grad_kinetic + grad_potential
+        np.testing.assert_allclose(tau[i], expected, rtol=0, atol=1e-7 * np.abs(expected).max())
 
 
 def test_forward_dynamics_inverts_inverse_dynamics(real_arm):
@@ -63,8 +80,21 @@ def test_effects_zero_when_disabled(real_arm):
         rtol=0,
         atol=1e-12,
     )
-    # ...and each effect changes the torques when on.
-    assert not np.allclose(real_arm.inverse_dynamics(q, qd, qdd), real_arm.rigid_body(q, qd, qdd))
+    # ...and with every effect on, the torques are the description's plus each effect's own
+    # (the dynamics are linear in the inertias and the armature: superposition is exact up
+    # to rounding), each of them a visible share of the torques.
+    rigid = real_arm.rigid_body(q, qd, qdd)
+    parts = [real_arm.friction(qd)]
+    for name in ("armature", "payload"):
+        others = [e for e in ("friction", "armature", "payload", "noise") if e != name]
+        alone = ArmDynamics(real_arm.name, real_arm.effects.without(*others))
+        parts.append(alone.inverse_dynamics(q, qd, qdd) - rigid)
+    scale = np.abs(rigid).max()
+    np.testing.assert_allclose(
+        real_arm.inverse_dynamics(q, qd, qdd), rigid + sum(parts), rtol=0, atol=1e-9 * scale
+    )
+    for part in parts:
+        assert np.abs(part).max() > 1e-3 * scale
 
 
 def test_each_effect_has_its_closed_form():

@@ -80,11 +80,10 @@ def test_tool_offset():
 
 @pytest.fixture(scope="module")
 def rtb():
-    return pytest.importorskip(
-        "roboticstoolbox",
-        reason="roboticstoolbox-python is not installed (extra 'oracle'); the stored reference "
-        "values still ran",
-    )
+    # Extra 'oracle', which make always installs: a broken install fails, never skips.
+    import roboticstoolbox
+
+    return roboticstoolbox
 
 
 def test_live_toolbox_models(rtb):

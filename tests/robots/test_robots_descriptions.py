@@ -6,19 +6,16 @@ positions are O(1 m) sums of a few dozen terms, so round-off is ~1e-15 m and
 """
 
 import numpy as np
+import pinocchio as pin
 import pytest
+import yourdfpy  # noqa: F401
 
 from local_procrustes.robots import available_descriptions, load_description
 from local_procrustes.robots.descriptions import _TABLE, description_path
 
-pytest.importorskip("yourdfpy", reason="yourdfpy is not installed (pip install '.[urdf]')")
-pin = pytest.importorskip("pinocchio", reason="Pinocchio is not installed (extra 'oracle')")
-try:
-    description_path()
-except ImportError:  # pragma: no cover - depends on the environment
-    pytest.skip(
-        "example-robot-data is not installed (extra 'descriptions')", allow_module_level=True
-    )
+# yourdfpy (extra 'urdf'), Pinocchio ('oracle') and example-robot-data ('descriptions') are
+# installed by make: a broken install must fail here, never turn into quiet skips.
+description_path()
 
 TOL = 1e-9
 

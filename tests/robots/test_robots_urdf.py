@@ -4,10 +4,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yourdfpy  # noqa: F401  # extra 'urdf', which make always installs: never a quiet skip
 
 from local_procrustes.robots import arm_3dof, from_urdf, solve_ik
-
-pytest.importorskip("yourdfpy", reason="yourdfpy is not installed (pip install '.[urdf]')")
 
 URDF = Path(__file__).resolve().parents[1] / "data" / "arm_3dof.urdf"
 

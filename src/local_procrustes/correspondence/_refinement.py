@@ -8,14 +8,20 @@ alternation itself.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import NamedTuple
+
 import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 __all__ = [
     "MAX_ASSIGNMENT_CELLS",
+    "Alternation",
     "Cloud",
     "Matcher",
+    "RefineOptions",
+    "Refined",
     "inliers",
     "predict_rows",
     "refine",
@@ -92,32 +98,80 @@ def predict_rows(est, X: np.ndarray, width: int) -> np.ndarray:
     return np.asarray(est.predict(X), dtype=np.float64).reshape(X.shape[0], width)
 
 
+@dataclass(frozen=True)
+class Alternation:
+    """What one run of :func:`refine` works on: the two clouds, the matching, the fitted rows.
+
+    ``fit_rows``: the source rows whose forward matches each fit uses (the reverse matches
+    of every target row are added to them).
+    """
+
+    source: Cloud
+    target: Cloud
+    matcher: Matcher
+    fit_rows: np.ndarray
+
+
+@dataclass(frozen=True)
+class RefineOptions:
+    """When :func:`refine` stops, and what its fits use.
+
+    ``max_iter``: fit/re-match rounds at most; ``tol``: it also stops when a round lowers
+    the residual by less than this fraction (0: only when the matches stop changing);
+    ``mutual``: fit on the forward matches that are mutual nearest neighbours only.
+    """
+
+    max_iter: int
+    tol: float
+    mutual: bool = False
+
+
+class Refined(NamedTuple):
+    """The result of :func:`refine`: the fitted mapping, the last matches and how it ended.
+
+    ``matches``: ``(j, rev_i, d2, r2)``, the forward match of every source row, the
+    reverse match of every target row and their squared standardised distances.
+    """
+
+    estimator: object
+    matches: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    residual: float
+    n_iter: int
+    converged: bool
+
+
 def refine(
     est,
-    source: Cloud,
-    target: Cloud,
-    matcher: Matcher,
-    fit_rows: np.ndarray,
-    first_pairs: tuple[np.ndarray, np.ndarray] | None,
-    matches: tuple[np.ndarray, np.ndarray] | None,
-    max_iter: int,
-    tol: float,
-    mutual: bool = False,
-):
+    problem: Alternation,
+    options: RefineOptions,
+    *,
+    first_pairs: tuple[np.ndarray, np.ndarray] | None = None,
+    matches: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> Refined:
     """Alternate a fit of `est` with re-matching until the matches stop changing.
 
-    Or until the residual improves by less than the fraction `tol` in a round: with
-    thousands of rows a few matches flip back and forth for ever, and rounds past that
-    point cost time and, measured on the paper's arms, drift slightly away from the truth.
+    Or until the residual improves by less than the fraction ``options.tol`` in a round:
+    with thousands of rows a few matches flip back and forth for ever, and rounds past
+    that point cost time and, measured on the paper's arms, drift slightly away from the
+    truth.
 
-    Fits on `first_pairs` (rows, not indices) first if given, else on `matches` (the
-    forward and reverse matches of a previous stage and their squared distances).
-    Each fit uses the forward matches of the `fit_rows` source rows plus the reverse
-    matches (each target row with its nearest mapped source row), which keeps the map
-    from shrinking the source cloud onto a dense part of the target; with `mutual`,
-    only the forward matches that are mutual nearest neighbours (all matches if fewer
-    than two are).
+    Starts from exactly one of `first_pairs` (rows, not indices: the first fit uses them)
+    and `matches` (the forward and reverse matches of a previous stage and their squared
+    distances). Each fit uses the forward matches of the ``problem.fit_rows`` source rows
+    plus the reverse matches (each target row with its nearest mapped source row), which
+    keeps the map from shrinking the source cloud onto a dense part of the target; with
+    ``options.mutual``, only the forward matches that are mutual nearest neighbours (all
+    matches if fewer than two are).
     """
+    if (first_pairs is None) == (matches is None):
+        raise ValueError("refine starts from exactly one of first_pairs and matches")
+    source, target, matcher, fit_rows = (
+        problem.source,
+        problem.target,
+        problem.matcher,
+        problem.fit_rows,
+    )
+    max_iter, tol, mutual = options.max_iter, options.tol, options.mutual
     Xs, Xt = source.X, target.X
     width = Xt.shape[1]
     j, rev_i, d2, r2 = (None, None, None, None) if matches is None else matches
@@ -156,7 +210,7 @@ def refine(
             converged = True
             break
         previous = residual
-    return est, (j, rev_i, d2, r2), residual, n_iter, converged
+    return Refined(est, (j, rev_i, d2, r2), residual, n_iter, converged)
 
 
 def inliers(d2: np.ndarray) -> np.ndarray:

@@ -6,6 +6,7 @@ fractional row positions, read with :mod:`._interpolation`'s interpolant.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,7 +45,8 @@ class Correspondences:
     n_source, n_target : int
         Rows of the two logs.
     method : str
-        ``'time'``, ``'task'`` or ``'unpaired'``.
+        ``'time'``, ``'task'`` or ``'unpaired'`` (``'table'``: read back with
+        :meth:`from_table`).
     info : dict
         Method-specific diagnostics (iterations, convergence, costs, timings).
     source_position, target_position : ndarray of float, shape (n_pairs,), or None
@@ -152,6 +154,104 @@ class Correspondences:
         """Column names of :meth:`as_table` (the header ``lpa pair`` writes)."""
         names = ["source_row", "target_row", "confidence"]
         return [*names, "source_position", "target_position"] if self.interpolated else names
+
+    @classmethod
+    def from_table(
+        cls,
+        table,
+        columns: Sequence[str] | None = None,
+        *,
+        n_source: int,
+        n_target: int,
+        label: str = "the pairs table",
+        method: str = "table",
+    ) -> Correspondences:
+        """The pairs a table of :meth:`as_table`'s layout names (the reverse of :meth:`as_table`).
+
+        Parameters
+        ----------
+        table : array-like of shape (n_pairs, n_columns)
+            Rows ``[source_row, target_row, ...]``, e.g. a pairs file that
+            ``lpa pair`` wrote, read back with :func:`local_procrustes.io.read_table`.
+        columns : sequence of str, optional
+            The table's column names. ``source_row`` and ``target_row`` are
+            found by name (else the first two columns are taken);
+            ``confidence`` is read when present (else 1 a pair), and
+            ``source_position`` / ``target_position`` (fractional rows of
+            sub-sample pairs) too.
+        n_source, n_target : int
+            Rows of the two logs the pairs refer to (every index and position
+            must lie within them).
+        label : str, default='the pairs table'
+            How error messages name the table (e.g. its path).
+        method : str, default='table'
+            Stored as :attr:`method`.
+
+        Returns
+        -------
+        Correspondences
+
+        Raises
+        ------
+        ValueError
+            If the table lacks the two row columns, an index is not a whole
+            number, or an index or position lies outside its log's rows; the
+            message names the pair (1-based) and the side.
+        """
+        try:
+            data = np.asarray(table, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"{label} must hold numbers: {err}") from err
+        if data.ndim != 2:
+            raise ValueError(f"{label} must be a 2-D table of pairs; got shape {data.shape}")
+        names = [] if columns is None else [str(c) for c in columns]
+        if columns is not None and len(names) != data.shape[1]:
+            raise ValueError(
+                f"{label} has {data.shape[1]} columns but {len(names)} names were given"
+            )
+        cols = [names.index(c) for c in ("source_row", "target_row") if c in names]
+        if len(cols) != 2:
+            if data.shape[1] < 2:
+                raise ValueError(f"{label} must have columns source_row,target_row (from lpa pair)")
+            cols = [0, 1]
+        idx = data[:, cols]
+        if np.any(~np.isfinite(idx) | (idx != np.round(idx))):
+            raise ValueError(f"{label}: row indices must be whole numbers")
+        idx = idx.astype(np.int64)
+        positions = {}
+        for k, (side, n) in enumerate((("source", n_source), ("target", n_target))):
+            bad = np.flatnonzero((idx[:, k] < 0) | (idx[:, k] >= n))
+            if bad.size:
+                raise ValueError(
+                    f"{label}, pair {bad[0] + 1}: {side} row {idx[bad[0], k]} is outside the "
+                    f"{n} data rows of the {side} table (0-based indices)"
+                )
+        for side, n in (("source", n_source), ("target", n_target)):
+            if f"{side}_position" not in names:
+                continue
+            u = data[:, names.index(f"{side}_position")]
+            bad = np.flatnonzero(~np.isfinite(u) | (u < 0) | (u > n - 1))
+            if bad.size:
+                raise ValueError(
+                    f"{label}, pair {bad[0] + 1}: {side}_position {u[bad[0]]:g} is outside the "
+                    f"{n} data rows of the {side} table (0-based, 0 .. {n - 1})"
+                )
+            positions[side] = u
+        if "confidence" in names:
+            confidence = data[:, names.index("confidence")]
+        else:
+            confidence = np.ones(data.shape[0])
+        return cls(
+            idx[:, 0],
+            idx[:, 1],
+            confidence,
+            int(n_source),
+            int(n_target),
+            method,
+            {},
+            positions.get("source"),
+            positions.get("target"),
+        )
 
     def as_table(self) -> np.ndarray:
         """Rows ``[source_row, target_row, confidence]`` (the layout of ``lpa pair``).

@@ -422,7 +422,13 @@ def pair_by_time(
     outside the aligned span stay unpaired; see ``fraction_source`` /
     ``fraction_target``).
     """
-    from dtaidistance import dtw, dtw_ndim
+    try:
+        from dtaidistance import dtw, dtw_ndim
+    except ImportError as err:
+        raise ImportError(
+            "pair_by_time needs dtaidistance, of the optional extra 'correspondence': "
+            "pip install 'local-procrustes[correspondence]'"
+        ) from err
 
     S = as_2d_float(source_signal, "source_signal", min_rows=2)
     T = as_2d_float(target_signal, "target_signal", min_rows=2)

@@ -74,18 +74,25 @@ clouds can tell them apart (BENCHMARKS.md, "Unpaired: identifiability"):
 
 from __future__ import annotations
 
-import itertools
 import time
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.spatial.distance import cdist
 from sklearn.base import clone
-from sklearn.cluster import KMeans
 from sklearn.utils import check_random_state
 
-from .._validation import as_2d_float, check_choice, check_int, check_real
-from ._refinement import Cloud, Matcher, predict_rows, refine, subsample
+from .._validation import as_2d_float, as_generator, check_choice, check_int, check_real
+from ._gromov import Anchors, gromov, starting_couplings
+from ._refinement import (
+    Alternation,
+    Cloud,
+    Matcher,
+    Refined,
+    RefineOptions,
+    predict_rows,
+    refine,
+    subsample,
+)
 from ._result import Correspondences
 
 __all__ = ["pair_unpaired"]
@@ -111,61 +118,6 @@ _AMBIGUOUS_SPREAD = 0.5
 # Residuals this small (squared standardised units: rows 3e-5 standard deviations apart)
 # are exact fits: two of them tie whatever their ratio of rounding errors.
 _EXACT_RESIDUAL = 1e-9
-
-
-def _anchors(cloud: Cloud, k: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """k-means centres of the standardised rows and their masses (all rows if there are few)."""
-    n = cloud.Z.shape[0]
-    if n <= k:
-        return cloud.Z.copy(), np.full(n, 1.0 / n)
-    km = KMeans(n_clusters=k, n_init=1, max_iter=50, random_state=seed).fit(cloud.Z)
-    mass = np.bincount(km.labels_, minlength=k).astype(np.float64)
-    keep = mass > 0
-    return km.cluster_centers_[keep], mass[keep] / mass[keep].sum()
-
-
-def _principal_coordinates(Z: np.ndarray, w: np.ndarray, r: int) -> np.ndarray:
-    """Weighted principal coordinates of the anchors, each axis scaled to unit variance."""
-    centred = Z - w @ Z
-    cov = (centred * w[:, None]).T @ centred
-    vals, vecs = np.linalg.eigh(cov)
-    order = np.argsort(vals)[::-1][:r]
-    coords = centred @ vecs[:, order]
-    return coords / np.sqrt(np.maximum(vals[order], 1e-300))
-
-
-def _starting_couplings(As, ps, At, pt, n_axes: int) -> list[np.ndarray | None]:
-    """The independent coupling (None), then exact OT couplings of the clouds' principal
-    coordinates under every order and sign of the first `n_axes` axes.
-
-    Principal axes of similar variance come out in either order, and an axis has no sign:
-    each of the ``n_axes! 2**n_axes`` choices is a different guess at the alignment.
-    """
-    import ot
-
-    starts: list[np.ndarray | None] = [None]
-    r = min(n_axes, As.shape[1], At.shape[1], As.shape[0] - 1, At.shape[0] - 1)
-    if r < 1:
-        return starts
-    Ps, Pt = _principal_coordinates(As, ps, r), _principal_coordinates(At, pt, r)
-    for order in itertools.permutations(range(r)):
-        for code in range(2**r):
-            signs = np.array([-1.0 if (code >> b) & 1 else 1.0 for b in range(r)])
-            M = cdist(Ps[:, list(order)] * signs, Pt, "sqeuclidean")
-            starts.append(ot.emd(ps, pt, M))
-    return starts
-
-
-def _gromov(As, ps, At, pt, G0, max_iter: int) -> tuple[np.ndarray, float]:
-    import ot
-
-    C1, C2 = cdist(As, As), cdist(At, At)
-    C1 /= C1.mean()
-    C2 /= C2.mean()
-    G, log = ot.gromov.gromov_wasserstein(
-        C1, C2, ps, pt, "square_loss", G0=G0, log=True, max_iter=max_iter
-    )
-    return np.asarray(G), float(log["gw_dist"])
 
 
 def _as_stages(mappings, rng, n_fit: int) -> list:
@@ -220,33 +172,236 @@ def _distinct_best(scored: list[tuple[float, np.ndarray]], k: int) -> list[int]:
 
 
 def _alternatives(
-    refined: list, by_residual: list[int], kept: int, X_check: np.ndarray, target: Cloud
+    refined: list[tuple[Refined, int]],
+    by_residual: list[int],
+    kept: int,
+    X_check: np.ndarray,
+    target: Cloud,
 ) -> list[dict]:
     """How the refined first-stage maps that were not kept compare with the one kept.
 
-    ``alignment``: the value of `alignment` that keeps it; ``residual_ratio``: its
-    residual over the kept one's; ``disagreement``: the RMS, per target column in the
-    target's standard deviations, of the distance between the two maps' images of the
-    `X_check` rows (0: the same map; about 1.4: unrelated).
+    `refined`: ``(result, start)`` of every refined start. ``alignment``: the value of
+    `alignment` that keeps it; ``residual_ratio``: its residual over the kept one's;
+    ``disagreement``: the RMS, per target column in the target's standard deviations, of
+    the distance between the two maps' images of the `X_check` rows (0: the same map;
+    about 1.4: unrelated).
     """
     width = target.X.shape[1]
-    Y_kept = target.standardise(predict_rows(refined[kept][0], X_check, width))
+    best = refined[kept][0]
+    Y_kept = target.standardise(predict_rows(best.estimator, X_check, width))
     out = []
     for rank, i in enumerate(by_residual):
         if i == kept:
             continue
-        est, residual = refined[i][0], refined[i][2]
-        Y = target.standardise(predict_rows(est, X_check, width))
+        result, start = refined[i]
+        Y = target.standardise(predict_rows(result.estimator, X_check, width))
         out.append(
             {
                 "alignment": rank,
-                "start": int(refined[i][-1]),
-                "residual": float(residual),
-                "residual_ratio": float(residual / max(refined[kept][2], 1e-300)),
+                "start": int(start),
+                "residual": float(result.residual),
+                "residual_ratio": float(result.residual / max(best.residual, 1e-300)),
                 "disagreement": float(np.sqrt(np.mean((Y - Y_kept) ** 2))),
             }
         )
     return out
+
+
+def _generator(random_state) -> np.random.Generator:
+    """The run's generator, seeded by one draw from `random_state`.
+
+    An int, a RandomState or None goes through scikit-learn's ``check_random_state`` (the
+    numbers of every earlier release); a NumPy Generator is drawn from once, so the same
+    Generator state gives the same pairs.
+    """
+    if isinstance(random_state, np.random.Generator):
+        return np.random.default_rng(int(as_generator(random_state).integers(2**31 - 1)))
+    return np.random.default_rng(check_random_state(random_state).randint(2**31 - 1))
+
+
+def _check_parameters(
+    *,
+    n_anchors,
+    n_axes,
+    matching,
+    soft,
+    n_neighbors,
+    max_iter,
+    tol,
+    max_fit_rows,
+    gw_max_iter,
+    fit_matches,
+    alignment,
+    n_jobs,
+) -> int:
+    """Raise on a bad parameter of :func:`pair_unpaired`; the threads of the k-d tree queries."""
+    check_int(n_anchors, "n_anchors", low=2)
+    check_int(n_axes, "n_axes", low=0)
+    check_choice(matching, "matching", ("nearest", "assignment"))
+    check_int(n_neighbors, "n_neighbors", low=1)
+    check_int(max_iter, "max_iter", low=1)
+    check_real(tol, "tol", low=0.0)
+    check_int(max_fit_rows, "max_fit_rows", low=2, allow_none=True)
+    check_int(gw_max_iter, "gw_max_iter", low=1)
+    check_choice(fit_matches, "fit_matches", ("all", "mutual"))
+    check_int(alignment, "alignment", low=0)
+    if alignment >= _KEEP:
+        raise ValueError(
+            f"alignment must be 0 to {_KEEP - 1} ({_KEEP} are refined); got {alignment}"
+        )
+    check_int(n_jobs, "n_jobs", low=-1, allow_none=True)
+    if n_jobs == 0:
+        raise ValueError(
+            "n_jobs must be None, -1 (every core) or a positive number of threads; got 0"
+        )
+    if not isinstance(soft, bool | np.bool_):
+        raise TypeError(f"soft must be True or False; got {soft!r}")
+    return 1 if n_jobs is None else n_jobs
+
+
+def _screened_starts(
+    first_stage,
+    source: Cloud,
+    target: Cloud,
+    anchors: Anchors,
+    rng: np.random.Generator,
+    *,
+    n_axes: int,
+    gw_max_iter: int,
+    tol: float,
+    workers: int,
+) -> tuple[list, list[int], list[float], int]:
+    """Starting pairs from the shape, and the `_KEEP` of them to refine.
+
+    Starting guesses -> anchor pairs -> screened by a few rounds of the first stage on a
+    subsample of rows; GW runs from the best guesses only (a GW solve on 300 anchors costs
+    ~0.4 s, 49 of them would dominate); GW results and guesses are screened together.
+    Returns the starts, the indices of those to refine, the GW distances and the number
+    of guesses (with the independent coupling).
+    """
+    small_s, small_t = subsample(source, rng, _SCREEN_ROWS), subsample(target, rng, _SCREEN_ROWS)
+    small = Alternation(
+        small_s,
+        small_t,
+        Matcher(small_t, "nearest", small_s.X.shape[0], workers),
+        np.arange(small_s.X.shape[0]),
+    )
+    screening = RefineOptions(max_iter=_SCREEN_ITER, tol=tol)
+    width = target.X.shape[1]
+
+    def screen(pairs) -> tuple[float, np.ndarray]:
+        result = refine(clone(first_stage), small, screening, first_pairs=pairs)
+        Y = small_t.standardise(predict_rows(result.estimator, small_s.X, width))
+        return result.residual, Y
+
+    guesses = starting_couplings(anchors.As, anchors.ps, anchors.At, anchors.pt, n_axes)
+    independent, guesses = guesses[0], guesses[1:]
+    picked = _distinct_best([screen(anchors.pairs(G)) for G in guesses], _GW_STARTS)
+    gw_from = [independent] + [guesses[k] for k in picked]
+    starts = [anchors.pairs(guesses[k]) for k in picked]
+    gw_distances = []
+    for G0 in gw_from:
+        G, gw = gromov(anchors.As, anchors.ps, anchors.At, anchors.pt, G0, gw_max_iter)
+        gw_distances.append(gw)
+        starts.append(anchors.pairs(G))
+    screened = _distinct_best([screen(pairs) for pairs in starts], _KEEP)
+    return starts, screened, gw_distances, len(guesses) + 1
+
+
+def _refined_starts(
+    first_stage,
+    whole: Alternation,
+    starts: list,
+    screened: list[int],
+    rng: np.random.Generator,
+    options: RefineOptions,
+    *,
+    matching: str,
+    workers: int,
+) -> tuple[list[tuple[Refined, int]], bool]:
+    """The first stage refined from each screened start on at most `_CANDIDATE_ROWS` rows a
+    side; ``(result, start)`` each, and whether those were all the rows."""
+    cand_s = subsample(whole.source, rng, _CANDIDATE_ROWS)
+    cand_t = subsample(whole.target, rng, _CANDIDATE_ROWS)
+    on_all = cand_s is whole.source and cand_t is whole.target
+    if on_all:
+        problem = whole
+    else:
+        problem = Alternation(
+            cand_s,
+            cand_t,
+            Matcher(cand_t, matching, cand_s.X.shape[0], workers),
+            np.arange(cand_s.X.shape[0]),
+        )
+    refined = [
+        (refine(clone(first_stage), problem, options, first_pairs=starts[k]), k) for k in screened
+    ]
+    return refined, on_all
+
+
+def _kept_alignment(
+    refined: list[tuple[Refined, int]], alignment: int, X_check: np.ndarray, target: Cloud
+) -> tuple[int, list[dict], list[int]]:
+    """The refined alignment ranked `alignment` in residual, the others, the ambiguous ones."""
+    by_residual = sorted(range(len(refined)), key=lambda i: refined[i][0].residual)
+    if alignment >= len(by_residual):
+        raise ValueError(
+            f"alignment={alignment} asks for the alignment ranked {alignment + 1} in residual, "
+            f"but only {len(by_residual)} were refined (alignment is 0 to "
+            f"{len(by_residual) - 1})"
+        )
+    kept = by_residual[alignment]
+    residual = refined[kept][0].residual
+    alternatives = _alternatives(refined, by_residual, kept, X_check, target)
+    ambiguous = [
+        alt["alignment"]
+        for alt in alternatives
+        if alt["residual"] <= (1.0 + _AMBIGUOUS_RESIDUAL) * residual + _EXACT_RESIDUAL
+        and alt["disagreement"] >= _AMBIGUOUS_SPREAD
+    ]
+    return kept, alternatives, ambiguous
+
+
+def _stage_info(result: Refined, n_iter: int) -> dict:
+    return {
+        "mapping": type(result.estimator).__name__,
+        "iterations": n_iter,
+        "converged": result.converged,
+        "residual": result.residual,
+    }
+
+
+def _final_pairs(
+    est,
+    matches,
+    Xs: np.ndarray,
+    target: Cloud,
+    *,
+    n_neighbors: int,
+    soft: bool,
+    matching: str,
+    workers: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Source rows, target rows and confidences of the pairs in the final mapped space."""
+    n_s = Xs.shape[0]
+    Y = target.standardise(predict_rows(est, Xs, target.X.shape[1]))
+    k = min(n_neighbors, target.X.shape[0])
+    d, nn = target.tree.query(Y, k=k, workers=workers)
+    d, nn = d.reshape(n_s, k), nn.reshape(n_s, k)
+    sigma2 = max(float(np.median(d[:, 0] ** 2)), 1e-300)
+    logits = -0.5 * d**2 / sigma2
+    weights = np.exp(logits - logits.max(axis=1, keepdims=True))
+    weights /= weights.sum(axis=1, keepdims=True)
+    if soft:
+        return np.repeat(np.arange(n_s), k), nn.ravel(), weights.ravel()
+    if matching == "assignment":
+        j = matches[0]
+        src = np.flatnonzero(j >= 0)
+        tgt = j[src]
+        hit = nn[src] == tgt[:, None]
+        conf = np.where(hit.any(axis=1), (weights[src] * hit).sum(axis=1), 0.0)
+        return src, tgt, conf
+    return np.arange(n_s), nn[:, 0], weights[:, 0]
 
 
 def pair_unpaired(
@@ -366,201 +521,84 @@ def pair_unpaired(
     t0 = time.perf_counter()
     Xs = as_2d_float(X_source, "X_source", min_rows=2)
     Xt = as_2d_float(X_target, "X_target", min_rows=2)
-    check_int(n_anchors, "n_anchors", low=2)
-    check_int(n_axes, "n_axes", low=0)
-    check_choice(matching, "matching", ("nearest", "assignment"))
-    check_int(n_neighbors, "n_neighbors", low=1)
-    check_int(max_iter, "max_iter", low=1)
-    check_real(tol, "tol", low=0.0)
-    check_int(max_fit_rows, "max_fit_rows", low=2, allow_none=True)
-    check_int(gw_max_iter, "gw_max_iter", low=1)
-    check_choice(fit_matches, "fit_matches", ("all", "mutual"))
-    check_int(alignment, "alignment", low=0)
-    if alignment >= _KEEP:
-        raise ValueError(
-            f"alignment must be 0 to {_KEEP - 1} ({_KEEP} are refined); got {alignment}"
-        )
-    check_int(n_jobs, "n_jobs", low=-1, allow_none=True)
-    if n_jobs == 0:
-        raise ValueError(
-            "n_jobs must be None, -1 (every core) or a positive number of threads; got 0"
-        )
-    workers = 1 if n_jobs is None else n_jobs
-    if not isinstance(soft, bool | np.bool_):
-        raise TypeError(f"soft must be True or False; got {soft!r}")
-    rng = np.random.default_rng(check_random_state(random_state).randint(2**31 - 1))
+    workers = _check_parameters(
+        n_anchors=n_anchors,
+        n_axes=n_axes,
+        matching=matching,
+        soft=soft,
+        n_neighbors=n_neighbors,
+        max_iter=max_iter,
+        tol=tol,
+        max_fit_rows=max_fit_rows,
+        gw_max_iter=gw_max_iter,
+        fit_matches=fit_matches,
+        alignment=alignment,
+        n_jobs=n_jobs,
+    )
+    # The draws from `rng` come in a fixed order (fit rows, stage seeds, anchors, the
+    # screening subsamples, the candidate subsamples): the same seed, the same pairs.
+    rng = _generator(random_state)
     source, target = Cloud(Xs), Cloud(Xt)
-    matcher = Matcher(target, matching, Xs.shape[0], workers)
     n_s = Xs.shape[0]
     if max_fit_rows is None or max_fit_rows >= n_s:
         fit_rows = np.arange(n_s)
     else:
         fit_rows = np.sort(rng.choice(n_s, size=max_fit_rows, replace=False))
+    whole = Alternation(source, target, Matcher(target, matching, n_s, workers), fit_rows)
     stages = _as_stages(mappings, rng, fit_rows.size)
-
-    seed = int(rng.integers(2**31 - 1))
-    As, ps = _anchors(source, n_anchors, seed)
-    At, pt = _anchors(target, n_anchors, seed + 1)
-    As_raw = As * source.scale + source.mean
-    At_raw = At * target.scale + target.mean
+    anchors = Anchors.of(source, target, n_anchors, int(rng.integers(2**31 - 1)))
     t_anchor = time.perf_counter()
 
-    # Starting guesses -> anchor pairs -> screened by a few rounds of the first stage on a
-    # subsample of rows; GW runs from the best guesses only (a GW solve on 300 anchors costs
-    # ~0.4 s, 49 of them would dominate); GW results and guesses are screened together and
-    # the `_KEEP` best are refined on at most `_CANDIDATE_ROWS` rows a side.
-    small_s, small_t = subsample(source, rng, _SCREEN_ROWS), subsample(target, rng, _SCREEN_ROWS)
-    small_matcher = Matcher(small_t, "nearest", small_s.X.shape[0], workers)
-    small_rows = np.arange(small_s.X.shape[0])
-
-    def anchor_pairs(G):
-        mass = G.sum(axis=1)
-        ok = mass > 0
-        return As_raw[ok], (G[ok] @ At_raw) / mass[ok, None]
-
-    def screen(pairs) -> tuple[float, np.ndarray]:
-        est, *_, residual, _, _ = refine(
-            clone(stages[0]),
-            small_s,
-            small_t,
-            small_matcher,
-            small_rows,
-            pairs,
-            None,
-            _SCREEN_ITER,
-            tol,
-        )
-        return residual, small_t.standardise(predict_rows(est, small_s.X, Xt.shape[1]))
-
-    guesses = _starting_couplings(As, ps, At, pt, n_axes)
-    independent, guesses = guesses[0], guesses[1:]
-    picked = _distinct_best([screen(anchor_pairs(G)) for G in guesses], _GW_STARTS)
-    gw_from = [independent] + [guesses[k] for k in picked]
-    starts = [anchor_pairs(guesses[k]) for k in picked]
-    gw_distances = []
-    for G0 in gw_from:
-        G, gw = _gromov(As, ps, At, pt, G0, gw_max_iter)
-        gw_distances.append(gw)
-        starts.append(anchor_pairs(G))
-    screened = _distinct_best([screen(pairs) for pairs in starts], _KEEP)
-    cand_s, cand_t = (
-        subsample(source, rng, _CANDIDATE_ROWS),
-        subsample(target, rng, _CANDIDATE_ROWS),
+    starts, screened, gw_distances, n_guesses = _screened_starts(
+        stages[0],
+        source,
+        target,
+        anchors,
+        rng,
+        n_axes=n_axes,
+        gw_max_iter=gw_max_iter,
+        tol=tol,
+        workers=workers,
     )
-    whole = cand_s is source and cand_t is target
-    if whole:
-        cand_matcher, cand_rows = matcher, fit_rows
-    else:
-        cand_matcher = Matcher(cand_t, matching, cand_s.X.shape[0], workers)
-        cand_rows = np.arange(cand_s.X.shape[0])
-    refined = [
-        (
-            *refine(
-                clone(stages[0]),
-                cand_s,
-                cand_t,
-                cand_matcher,
-                cand_rows,
-                starts[k],
-                None,
-                max_iter,
-                tol,
-            ),
-            k,
-        )
-        for k in screened
-    ]
-    by_residual = sorted(range(len(refined)), key=lambda i: refined[i][2])
-    if alignment >= len(by_residual):
-        raise ValueError(
-            f"alignment={alignment} asks for the alignment ranked {alignment + 1} in residual, "
-            f"but only {len(by_residual)} were refined (alignment is 0 to "
-            f"{len(by_residual) - 1})"
-        )
-    kept = by_residual[alignment]
-    est, matches, residual, n_iter, conv, start = refined[kept]
-    alternatives = _alternatives(refined, by_residual, kept, source.X[fit_rows], target)
-    ambiguous = [
-        alt["alignment"]
-        for alt in alternatives
-        if alt["residual"] <= (1.0 + _AMBIGUOUS_RESIDUAL) * residual + _EXACT_RESIDUAL
-        and alt["disagreement"] >= _AMBIGUOUS_SPREAD
-    ]
-    if not whole:
+    options = RefineOptions(max_iter=max_iter, tol=tol)
+    refined, on_all = _refined_starts(
+        stages[0], whole, starts, screened, rng, options, matching=matching, workers=workers
+    )
+    kept, alternatives, ambiguous = _kept_alignment(refined, alignment, Xs[fit_rows], target)
+    result, start = refined[kept]
+    n_iter = result.n_iter
+    if not on_all:
         # The kept alignment goes on from its map on all rows.
-        Y = target.standardise(predict_rows(est, Xs, Xt.shape[1]))
-        j, d2 = matcher.forward(Y)
-        rev_i, r2 = matcher.reverse(Y)
-        est, matches, residual, more, conv = refine(
-            clone(stages[0]),
-            source,
-            target,
-            matcher,
-            fit_rows,
-            None,
-            (j, rev_i, d2, r2),
-            max_iter,
-            tol,
-        )
-        n_iter += more
+        Y = target.standardise(predict_rows(result.estimator, Xs, Xt.shape[1]))
+        j, d2 = whole.matcher.forward(Y)
+        rev_i, r2 = whole.matcher.reverse(Y)
+        result = refine(clone(stages[0]), whole, options, matches=(j, rev_i, d2, r2))
+        n_iter += result.n_iter
     t_first = time.perf_counter()
-    stage_info = [
-        {
-            "mapping": type(est).__name__,
-            "iterations": n_iter,
-            "converged": conv,
-            "residual": residual,
-        }
-    ]
+    stage_info = [_stage_info(result, n_iter)]
+    later = RefineOptions(max_iter=max_iter, tol=tol, mutual=fit_matches == "mutual")
     for stage in stages[1:]:
-        est, matches, residual, n_iter, conv = refine(
-            stage,
-            source,
-            target,
-            matcher,
-            fit_rows,
-            None,
-            matches,
-            max_iter,
-            tol,
-            mutual=fit_matches == "mutual",
-        )
-        stage_info.append(
-            {
-                "mapping": type(est).__name__,
-                "iterations": n_iter,
-                "converged": conv,
-                "residual": residual,
-            }
-        )
+        result = refine(stage, whole, later, matches=result.matches)
+        stage_info.append(_stage_info(result, result.n_iter))
 
-    Y = target.standardise(predict_rows(est, Xs, Xt.shape[1]))
-    k = min(n_neighbors, Xt.shape[0])
-    d, nn = target.tree.query(Y, k=k, workers=workers)
-    d, nn = d.reshape(n_s, k), nn.reshape(n_s, k)
-    sigma2 = max(float(np.median(d[:, 0] ** 2)), 1e-300)
-    logits = -0.5 * d**2 / sigma2
-    weights = np.exp(logits - logits.max(axis=1, keepdims=True))
-    weights /= weights.sum(axis=1, keepdims=True)
-    if soft:
-        src = np.repeat(np.arange(n_s), k)
-        tgt, conf = nn.ravel(), weights.ravel()
-    elif matching == "assignment":
-        j = matches[0]
-        src = np.flatnonzero(j >= 0)
-        tgt = j[src]
-        hit = nn[src] == tgt[:, None]
-        conf = np.where(hit.any(axis=1), (weights[src] * hit).sum(axis=1), 0.0)
-    else:
-        src, tgt, conf = np.arange(n_s), nn[:, 0], weights[:, 0]
+    src, tgt, conf = _final_pairs(
+        result.estimator,
+        result.matches,
+        Xs,
+        target,
+        n_neighbors=n_neighbors,
+        soft=soft,
+        matching=matching,
+        workers=workers,
+    )
     info = {
         "stages": stage_info,
         "alternatives": alternatives,
         "ambiguous": ambiguous,
         "gw_distances": gw_distances,
-        "n_guesses": len(guesses) + 1,
+        "n_guesses": n_guesses,
         "start": int(start),
-        "n_anchors": (int(As.shape[0]), int(At.shape[0])),
+        "n_anchors": (int(anchors.As.shape[0]), int(anchors.At.shape[0])),
         "seconds": {
             "anchors": t_anchor - t0,
             "gw_and_first_stage": t_first - t_anchor,

@@ -13,8 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..datasets import paired_samples
-from ..local import LocalProcrustes
-from ..procrustes import Procrustes
+from ..mappings import make_mapping
 from ..transfer import (
     TransferResult,
     ground_truth,
@@ -71,8 +70,9 @@ def mapping_for(method: str, config, seed: int):
     `config` provides LPA's ``latent_dim``, ``n_min``, ``c_min`` and ``cluster_error``.
     """
     if method == "pa":
-        return Procrustes()
-    return LocalProcrustes(
+        return make_mapping("pa")
+    return make_mapping(
+        "lpa",
         latent_dim=config.latent_dim,
         n_min=config.n_min,
         c_min=config.c_min,

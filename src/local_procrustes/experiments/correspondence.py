@@ -56,23 +56,27 @@ Columns: ``mapping_rmse`` (all target columns), ``mapping_rmse_x``
 ``tol`` of the true image of the source row, end-effector distance; for
 ``task`` the planted partner itself), ``pair_seconds`` (wall clock of the
 pairing; the one column the seed does not decide), ``ambiguous`` (``unpaired``: 1 when
-another alignment fits the clouds as well and maps them differently).
+another alignment fits the clouds as well and maps them differently), ``arms`` (``paper``:
+the paper's arms; ``urdf``: the UR5/UR10 descriptions of example-robot-data; ``dh``: their
+vendor DH tables, used with a warning when the descriptions cannot be loaded).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..correspondence import pair_by_task_space, pair_by_time, pair_unpaired
 from ..datasets import paired_samples, workspace_pairs, workspace_samples
-from ..mappings import AutoMapping, LocalGPMapping
-from ..robots import arm_3dof, planar_2link, ur5, ur10
+from ..mappings import make_mapping
+from ..robots import KinematicChain, arm_3dof, planar_2link, ur5, ur10
 from ._common import Claim, pyplot, save_figure, select, sub_seeds, to_float
 
 NAME = "correspondence"
@@ -137,18 +141,38 @@ _LPA = {"twolink": (3, 7), "threedof": (None, 10), "ur5_ur10": (None, None)}
 _RATE, _LATE, _EARLY = 1.3, 0.1, 0.1
 
 
-def _arms(setup: str):
+class _Arms(NamedTuple):
+    """The two arms of a setup and where they come from (the rows' ``arms`` column)."""
+
+    source: KinematicChain
+    target: KinematicChain
+    kind: str
+    """``paper``: the paper's arms; ``urdf``: example-robot-data's descriptions;
+    ``dh``: the vendor DH tables (:func:`~local_procrustes.robots.ur5`), used when the
+    descriptions cannot be loaded."""
+
+
+def _arms(setup: str) -> _Arms:
     if setup == "twolink":
-        return planar_2link(0.3, 0.25), planar_2link(0.6, 0.2)
+        return _Arms(planar_2link(0.3, 0.25), planar_2link(0.6, 0.2), "paper")
     if setup == "threedof":
-        return arm_3dof(0.3, 0.25), arm_3dof(0.6, 0.2)
+        return _Arms(arm_3dof(0.3, 0.25), arm_3dof(0.6, 0.2), "paper")
     if setup == "ur5_ur10":
         try:
             from ..robots import load_description
 
-            return load_description("ur5"), load_description("ur10")
-        except (ImportError, OSError, ValueError):
-            return ur5(), ur10()
+            return _Arms(load_description("ur5"), load_description("ur10"), "urdf")
+        except (ImportError, OSError, ValueError) as err:
+            # Another model of the arms, so other numbers: never silently. The rows say which
+            # arms they measured, and the run warns.
+            warnings.warn(
+                "correspondence experiment, setup 'ur5_ur10': the UR5/UR10 robot "
+                f"descriptions could not be loaded ({type(err).__name__}: {err}); using the "
+                "vendor DH tables ur5()/ur10() instead (rows: arms='dh')",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            return _Arms(ur5(), ur10(), "dh")
     raise ValueError(f"unknown setup {setup!r}; known: {sorted(_LPA)}")
 
 
@@ -163,20 +187,14 @@ def _shared_workspace_3dof():
 
 
 def _mapping(name: str, setup: str, config: Config, n_pairs: int, seed: int):
-    from .. import LocalProcrustes, Procrustes
-
-    if name == "pa":
-        return Procrustes()
-    if name == "gp":
-        return LocalGPMapping(random_state=seed)
-    if name == "auto":
-        return AutoMapping(random_state=seed)
+    """A registered mapping; LPA with this experiment's settings of `setup`."""
     if name != "lpa":
-        raise ValueError(f"unknown mapping {name!r}; known: pa, lpa, gp, auto")
+        return make_mapping(name, random_state=seed)
     latent, n_min = _LPA[setup]
     if latent is not None and latent > n_pairs:
         latent = None
-    return LocalProcrustes(
+    return make_mapping(
+        "lpa",
         latent_dim=latent,
         n_min=n_min,
         c_min=config.c_min,
@@ -259,136 +277,166 @@ def _score(est, Z_eval_s, Z_eval_t, n_joints_t) -> tuple[float, float]:
     )
 
 
-def _case(setup, pairing, n, noise, config, arms, seed):
-    source, target = arms
-    rng = np.random.default_rng(seed)
-    m = source.n_outputs
-    info: dict = {}
-    if pairing == "time":
-        task = _Task(setup, source, target, rng)
-        s_src = np.linspace(0.0, 1.0 - _EARLY, n)
-        s_tgt = _LATE + (1.0 - _LATE) * _warp(round(_RATE * n), rng)
-        qs, _ = task.angles(s_src)
-        _, qt = task.angles(s_tgt)
-        Zs, Zt = _rows(source, qs), _rows(target, qt)
-        Ls, Lt = _noisy(Zs, noise, rng), _noisy(Zt, noise, rng)
-        cols_s = (
-            slice(0, source.n_joints) if task.signal == "theta" else slice(source.n_joints, None)
-        )
-        cols_t = (
-            slice(0, target.n_joints) if task.signal == "theta" else slice(target.n_joints, None)
-        )
-        t0 = time.perf_counter()
-        found = pair_by_time(
-            Ls[:, cols_s],
-            Lt[:, cols_t],
-            refine=config.time_refine,
-            interpolate=config.time_interpolate,
-        )
-        seconds = time.perf_counter() - t0
-        if config.time_min_confidence > 0:
-            found = found.select(config.time_min_confidence)
-        _, q_true = task.angles(s_src[found.source_index])
-        image = target.fk(q_true)
-        correct = np.linalg.norm(Zt[found.target_index, target.n_joints :] - image, axis=1)
-        correct = correct <= config.tol
-        # True pairs: as many source rows inside the target's span, with their exact partners.
-        inside = np.flatnonzero(s_src >= _LATE)
-        pick = rng.choice(inside, size=min(len(found), inside.size), replace=False)
-        _, q_pick = task.angles(s_src[pick])
-        true_s = Ls[pick]
-        true_t = _noisy(_rows(target, q_pick), noise, rng)
-        s_eval = rng.uniform(_LATE, 1.0 - _EARLY, size=config.n_eval)
-        qe_s, qe_t = task.angles(s_eval)
-        Ze_s, Ze_t = _rows(source, qe_s), _rows(target, qe_t)
-        found_s, found_t = found.take(Ls, Lt)
-        # Oracle: the same source rows, each with the logged target row nearest to it in
-        # task time (the best any pairing of the logged rows can do; "true" pairs are
-        # exact, sampled at the source's own instants, which no logged row is).
-        near = np.clip(np.searchsorted(s_tgt, s_src[pick]), 1, s_tgt.size - 1)
-        near -= np.abs(s_tgt[near - 1] - s_src[pick]) < np.abs(s_tgt[near] - s_src[pick])
-        refs = {"true": (true_s, true_t), "oracle": (true_s, Lt[near])}
-    elif pairing == "task":
-        if setup == "threedof":
-            source, target = _shared_workspace_3dof()
-        wp = workspace_pairs(source, target, n, random_state=rng)
-        n_extra = n // 4
-        Zs = np.vstack([wp.Z_source, _rows(source, source.sample(n_extra, rng))])
-        Zt = np.vstack([wp.Z_target, _rows(target, target.sample(n_extra, rng))])
-        perm_s, perm_t = rng.permutation(Zs.shape[0]), rng.permutation(Zt.shape[0])
-        Zs, Zt = Zs[perm_s], Zt[perm_t]
-        partner = np.full(Zs.shape[0], -1)  # planted partner of each shuffled source row
-        inv_t = np.argsort(perm_t)
-        planted = perm_s < wp.Z_source.shape[0]
-        partner[planted] = inv_t[perm_s[planted]]
-        Ls, Lt = _noisy(Zs, noise, rng), _noisy(Zt, noise, rng)
-        tol = max(5.0 * noise * math.sqrt(2 * m), 1e-3)
-        t0 = time.perf_counter()
-        found = pair_by_task_space(Ls[:, source.n_joints :], Lt[:, target.n_joints :], tol)
-        seconds = time.perf_counter() - t0
-        correct = partner[found.source_index] == found.target_index
-        rows_planted = np.flatnonzero(planted)
-        pick = rng.choice(rows_planted, size=min(len(found), rows_planted.size), replace=False)
-        refs = {"true": (Ls[pick], Lt[partner[pick]])}
-        ev = workspace_pairs(source, target, config.n_eval, random_state=rng)
-        Ze_s, Ze_t = ev.Z_source, ev.Z_target
-        found_s, found_t = found.take(Ls, Lt)
-        info["tol_pairing"] = tol
-    else:
-        Zs, Zs_image = paired_samples(source, target, n, random_state=rng)
-        Zt = _rows(target, target.sample(n, rng))
-        Ls, Lt = _noisy(Zs, noise, rng), _noisy(Zt, noise, rng)
-        latent, n_min = _LPA[setup]
-        stages = [_mapping(name, setup, config, n, seed) for name in config.unpaired_stages]
-        for name, est in zip(config.unpaired_stages, stages, strict=True):
-            if name == "lpa":  # coarse: finer clusters fit the matching noise and drift
-                est.set_params(n_min=max(n_min or 0, n // 10), latent_dim=latent)
-        t0 = time.perf_counter()
-        found = pair_unpaired(
-            Ls,
-            Lt,
-            mappings=stages,
-            fit_matches=config.unpaired_fit_matches,
-            random_state=seed,
-        )
-        seconds = time.perf_counter() - t0
-        scale = Lt.std(axis=0)
-        scale[scale <= 0] = 1.0
-        _, oracle = cKDTree(Lt / scale).query(Zs_image / scale)
-        image = Zs_image[found.source_index, target.n_joints :]
-        correct = np.linalg.norm(Zt[found.target_index, target.n_joints :] - image, axis=1)
-        correct = correct <= config.tol
-        oracle_ok = np.linalg.norm(
-            Zt[oracle, target.n_joints :] - Zs_image[:, target.n_joints :], axis=1
-        )
-        info["oracle_share_correct"] = float(np.mean(oracle_ok <= config.tol))
-        refs = {
-            "true": (Ls, _noisy(Zs_image, noise, rng)),
-            "oracle": (Ls, Lt[oracle]),
-        }
-        Ze_s, Ze_t = paired_samples(source, target, config.n_eval, random_state=rng)
-        found_s, found_t = found.take(Ls, Lt)
-        info["stage_iterations"] = ";".join(str(st["iterations"]) for st in found.info["stages"])
+@dataclass
+class _Paired:
+    """What one way of pairing produced, and what the mappings fitted on it are scored on."""
+
+    found: object
+    """The :class:`~local_procrustes.correspondence.Correspondences` found."""
+    seconds: float
+    correct: np.ndarray
+    """Per found pair: whether it is correct (module docstring, ``share_correct``)."""
+    found_pairs: tuple[np.ndarray, np.ndarray]
+    refs: dict[str, tuple[np.ndarray, np.ndarray]]
+    """The baseline pairs by ``kind``: ``true`` and (not ``task``) ``oracle``."""
+    evaluation: tuple[np.ndarray, np.ndarray]
+    """Held-out source rows and their true images."""
+    n_joints_target: int
+    info: dict = field(default_factory=dict)
+    """Extra columns of the rows."""
+
+
+def _pair_time(setup, n, noise, config, source, target, rng) -> _Paired:
+    """Two logs of one task at other speeds, paired by DTW (module docstring, ``time``)."""
+    task = _Task(setup, source, target, rng)
+    s_src = np.linspace(0.0, 1.0 - _EARLY, n)
+    s_tgt = _LATE + (1.0 - _LATE) * _warp(round(_RATE * n), rng)
+    qs, _ = task.angles(s_src)
+    _, qt = task.angles(s_tgt)
+    Zs, Zt = _rows(source, qs), _rows(target, qt)
+    Ls, Lt = _noisy(Zs, noise, rng), _noisy(Zt, noise, rng)
+    cols_s = slice(0, source.n_joints) if task.signal == "theta" else slice(source.n_joints, None)
+    cols_t = slice(0, target.n_joints) if task.signal == "theta" else slice(target.n_joints, None)
+    t0 = time.perf_counter()
+    found = pair_by_time(
+        Ls[:, cols_s],
+        Lt[:, cols_t],
+        refine=config.time_refine,
+        interpolate=config.time_interpolate,
+    )
+    seconds = time.perf_counter() - t0
+    if config.time_min_confidence > 0:
+        found = found.select(config.time_min_confidence)
+    _, q_true = task.angles(s_src[found.source_index])
+    image = target.fk(q_true)
+    correct = np.linalg.norm(Zt[found.target_index, target.n_joints :] - image, axis=1)
+    correct = correct <= config.tol
+    # True pairs: as many source rows inside the target's span, with their exact partners.
+    inside = np.flatnonzero(s_src >= _LATE)
+    pick = rng.choice(inside, size=min(len(found), inside.size), replace=False)
+    _, q_pick = task.angles(s_src[pick])
+    true_s = Ls[pick]
+    true_t = _noisy(_rows(target, q_pick), noise, rng)
+    s_eval = rng.uniform(_LATE, 1.0 - _EARLY, size=config.n_eval)
+    qe_s, qe_t = task.angles(s_eval)
+    evaluation = (_rows(source, qe_s), _rows(target, qe_t))
+    found_pairs = found.take(Ls, Lt)
+    # Oracle: the same source rows, each with the logged target row nearest to it in
+    # task time (the best any pairing of the logged rows can do; "true" pairs are
+    # exact, sampled at the source's own instants, which no logged row is).
+    near = np.clip(np.searchsorted(s_tgt, s_src[pick]), 1, s_tgt.size - 1)
+    near -= np.abs(s_tgt[near - 1] - s_src[pick]) < np.abs(s_tgt[near] - s_src[pick])
+    refs = {"true": (true_s, true_t), "oracle": (true_s, Lt[near])}
+    return _Paired(found, seconds, correct, found_pairs, refs, evaluation, target.n_joints)
+
+
+def _pair_task(setup, n, noise, config, source, target, rng) -> _Paired:
+    """Two shuffled logs sharing N positions, paired on them (module docstring, ``task``)."""
+    m = source.n_outputs  # of the setup's arms (the shared-workspace 3-DoF arms have as many)
+    if setup == "threedof":
+        source, target = _shared_workspace_3dof()
+    wp = workspace_pairs(source, target, n, random_state=rng)
+    n_extra = n // 4
+    Zs = np.vstack([wp.Z_source, _rows(source, source.sample(n_extra, rng))])
+    Zt = np.vstack([wp.Z_target, _rows(target, target.sample(n_extra, rng))])
+    perm_s, perm_t = rng.permutation(Zs.shape[0]), rng.permutation(Zt.shape[0])
+    Zs, Zt = Zs[perm_s], Zt[perm_t]
+    partner = np.full(Zs.shape[0], -1)  # planted partner of each shuffled source row
+    inv_t = np.argsort(perm_t)
+    planted = perm_s < wp.Z_source.shape[0]
+    partner[planted] = inv_t[perm_s[planted]]
+    Ls, Lt = _noisy(Zs, noise, rng), _noisy(Zt, noise, rng)
+    tol = max(5.0 * noise * math.sqrt(2 * m), 1e-3)
+    t0 = time.perf_counter()
+    found = pair_by_task_space(Ls[:, source.n_joints :], Lt[:, target.n_joints :], tol)
+    seconds = time.perf_counter() - t0
+    correct = partner[found.source_index] == found.target_index
+    rows_planted = np.flatnonzero(planted)
+    pick = rng.choice(rows_planted, size=min(len(found), rows_planted.size), replace=False)
+    refs = {"true": (Ls[pick], Lt[partner[pick]])}
+    ev = workspace_pairs(source, target, config.n_eval, random_state=rng)
+    return _Paired(
+        found,
+        seconds,
+        correct,
+        found.take(Ls, Lt),
+        refs,
+        (ev.Z_source, ev.Z_target),
+        target.n_joints,
+        {"tol_pairing": tol},
+    )
+
+
+def _pair_unpaired(setup, n, noise, config, source, target, rng, seed) -> _Paired:
+    """Two independent clouds, paired from their shapes (module docstring, ``unpaired``)."""
+    Zs, Zs_image = paired_samples(source, target, n, random_state=rng)
+    Zt = _rows(target, target.sample(n, rng))
+    Ls, Lt = _noisy(Zs, noise, rng), _noisy(Zt, noise, rng)
+    latent, n_min = _LPA[setup]
+    stages = [_mapping(name, setup, config, n, seed) for name in config.unpaired_stages]
+    for name, est in zip(config.unpaired_stages, stages, strict=True):
+        if name == "lpa":  # coarse: finer clusters fit the matching noise and drift
+            est.set_params(n_min=max(n_min or 0, n // 10), latent_dim=latent)
+    t0 = time.perf_counter()
+    found = pair_unpaired(
+        Ls,
+        Lt,
+        mappings=stages,
+        fit_matches=config.unpaired_fit_matches,
+        random_state=seed,
+    )
+    seconds = time.perf_counter() - t0
+    scale = Lt.std(axis=0)
+    scale[scale <= 0] = 1.0
+    _, oracle = cKDTree(Lt / scale).query(Zs_image / scale)
+    image = Zs_image[found.source_index, target.n_joints :]
+    correct = np.linalg.norm(Zt[found.target_index, target.n_joints :] - image, axis=1)
+    correct = correct <= config.tol
+    oracle_ok = np.linalg.norm(
+        Zt[oracle, target.n_joints :] - Zs_image[:, target.n_joints :], axis=1
+    )
+    refs = {
+        "true": (Ls, _noisy(Zs_image, noise, rng)),
+        "oracle": (Ls, Lt[oracle]),
+    }
+    evaluation = paired_samples(source, target, config.n_eval, random_state=rng)
+    info = {
+        "oracle_share_correct": float(np.mean(oracle_ok <= config.tol)),
+        "stage_iterations": ";".join(str(st["iterations"]) for st in found.info["stages"]),
         # 1: another alignment fits as well and maps differently (a symmetry the clouds
         # cannot break; pair_unpaired's docs).
-        info["ambiguous"] = float(bool(found.info["ambiguous"]))
-    rows = []
-    common = {
-        "setup": setup,
-        "pairing": pairing,
-        "n_train": n,
-        "noise": noise,
-        "n_pairs": len(found),
-        "fraction_source": found.fraction_source,
-        "fraction_target": found.fraction_target,
-        "share_correct": float(np.mean(correct)) if len(found) else math.nan,
-        "pair_seconds": seconds,
-        **info,
+        "ambiguous": float(bool(found.info["ambiguous"])),
     }
+    return _Paired(
+        found,
+        seconds,
+        correct,
+        found.take(Ls, Lt),
+        refs,
+        tuple(evaluation),
+        target.n_joints,
+        info,
+    )
+
+
+def _scored_rows(paired: _Paired, common: dict, pairing, setup, config, seed) -> list[dict]:
+    """One row per mapping and kind of pairs: the mapping fitted on them, scored held out."""
+    Ze_s, Ze_t = paired.evaluation
+    rows = []
     for mapping in config.mappings:
-        for kind, (S, T) in [("found", (found_s, found_t)), *refs.items()]:
+        for kind, (S, T) in [("found", paired.found_pairs), *paired.refs.items()]:
             est = _mapping(mapping, setup, config, S.shape[0], seed).fit(S, T)
-            rmse, rmse_x = _score(est, Ze_s, Ze_t, target.n_joints)
+            rmse, rmse_x = _score(est, Ze_s, Ze_t, paired.n_joints_target)
             rows.append(
                 {
                     "method": f"{pairing}/{kind}/{mapping}",
@@ -400,6 +448,32 @@ def _case(setup, pairing, n, noise, config, arms, seed):
                 }
             )
     return rows
+
+
+def _case(setup, pairing, n, noise, config, arms: _Arms, seed) -> list[dict]:
+    """The rows of one setup, way of pairing, size and noise level."""
+    rng = np.random.default_rng(seed)
+    if pairing == "time":
+        paired = _pair_time(setup, n, noise, config, arms.source, arms.target, rng)
+    elif pairing == "task":
+        paired = _pair_task(setup, n, noise, config, arms.source, arms.target, rng)
+    else:
+        paired = _pair_unpaired(setup, n, noise, config, arms.source, arms.target, rng, seed)
+    found = paired.found
+    common = {
+        "setup": setup,
+        "arms": arms.kind,
+        "pairing": pairing,
+        "n_train": n,
+        "noise": noise,
+        "n_pairs": len(found),
+        "fraction_source": found.fraction_source,
+        "fraction_target": found.fraction_target,
+        "share_correct": float(np.mean(paired.correct)) if len(found) else math.nan,
+        "pair_seconds": paired.seconds,
+        **paired.info,
+    }
+    return _scored_rows(paired, common, pairing, setup, config, seed)
 
 
 def run(config: Config, seed: int) -> list[dict]:

@@ -43,7 +43,6 @@ there. Rows are scored noise-free, trained on noisy torques.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,12 +50,11 @@ import numpy as np
 
 from ..control import simulate_tracking
 from ..excitation import paired_rows, split_rows, task_paths, track_path, tracked_rows
-from ..local import LocalProcrustes
+from ..mappings import make_mapping
 from ..models import LWPR
 from ..models.dynamics import RigidBodyModel, SemiparametricID, SubsetGP
-from ..procrustes import Procrustes
 from ..robots.dynamics import ArmDynamics, typical_effects
-from ..transfer import make_mapping
+from ..transfer import DEFAULT_MAPPING
 from ._common import Claim, pyplot, save_figure, select, sub_seeds, to_float
 
 NAME = "dynamics"
@@ -75,30 +73,25 @@ def _shared(width_s: int, width_t: int) -> int | None:
     return None if width_s == width_t else min(width_s, width_t)
 
 
-def _pa(n_pairs: int, width_s: int, width_t: int, seed: int):
-    return Procrustes(shared_dim=_shared(width_s, width_t))
+MAPPINGS = ("pa", "lpa", "best")
+"""The mappings of the study: PA, LPA with the study's settings, and ``best``, the library's
+default (:func:`_mapping`)."""
 
 
-def _lpa(n_pairs: int, width_s: int, width_t: int, seed: int):
-    # Clusters of rows 24-28 wide need many pairs each: at most ~4 clusters.
-    return LocalProcrustes(
-        n_min=max(width_s, n_pairs // 4),
-        c_min=0.0,
-        shared_dim=_shared(width_s, width_t),
-        random_state=seed,
-    )
-
-
-def _best(n_pairs: int, width_s: int, width_t: int, seed: int):
-    mapping = make_mapping(random_state=seed)
-    if width_s != width_t and "shared_dim" in mapping.get_params():
-        mapping.set_params(shared_dim=min(width_s, width_t))
+def _mapping(name: str, n_pairs: int, width_s: int, width_t: int, seed: int):
+    """The registered mapping of `name` (``best``: the default) for rows of these widths."""
+    shared = _shared(width_s, width_t)
+    if name == "lpa":
+        # Clusters of rows 24-28 wide need many pairs each: at most ~4 clusters.
+        return make_mapping(
+            "lpa", n_min=max(width_s, n_pairs // 4), c_min=0.0, shared_dim=shared, random_state=seed
+        )
+    if name == "pa":
+        return make_mapping("pa", shared_dim=shared)
+    mapping = make_mapping(DEFAULT_MAPPING, random_state=seed)
+    if shared is not None and "shared_dim" in mapping.get_params():
+        mapping.set_params(shared_dim=shared)
     return mapping
-
-
-MAPPINGS: dict[str, Callable] = {"pa": _pa, "lpa": _lpa, "best": _best}
-"""Mapping name -> factory ``(n_pairs, width_source, width_target, seed) -> estimator`` with
-``fit(X_source, X_target)`` / ``predict``."""
 
 
 @dataclass(frozen=True)
@@ -318,7 +311,7 @@ def _pair_rows(pair: str, config: Config, seed: int) -> list[dict]:
         for kind in config.row_kinds:
             src_rows, tgt_rows, src_all = views[kind]
             for m in config.mappings:
-                mapping = MAPPINGS[m](n, 4 * ns, 4 * nt, seeds[7]).fit(src_rows[sel], tgt_rows[sel])
+                mapping = _mapping(m, n, 4 * ns, 4 * nt, seeds[7]).fit(src_rows[sel], tgt_rows[sel])
                 X_h, T_h = split_rows(mapping.predict(src_all), nt)
                 err = math.nan
                 if len(rest):

@@ -329,13 +329,13 @@ def lpa_n_min(config: Config, width_source: int) -> int:
 
 def make_mapping(method: str, config: Config, J: int, width_source: int, seed: int):
     """The mapping estimator of `method` (one of :data:`MAPPINGS`) for shared width `J`."""
-    from ..local import LocalProcrustes
-    from ..procrustes import Procrustes
+    from ..mappings import make_mapping as _registered
 
     if method == "pa":
-        return Procrustes(shared_dim=J)
+        return _registered("pa", shared_dim=J)
     n_min = lpa_n_min(config, width_source)
-    return LocalProcrustes(
+    return _registered(
+        "lpa",
         shared_dim=None if method == "lpa_full" else J,
         projection="local" if method == "lpa_local" else "global",
         latent_dim=config.latent_dim,

@@ -37,9 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from ..datasets import workspace_pairs
-from ..local import LocalProcrustes
-from ..mappings import AutoMapping, LocalGPMapping
-from ..procrustes import Procrustes
+from ..mappings import make_mapping
 from ..robots import KinematicChain, home_posture, load_description
 from ..transfer import make_learner
 from ._common import Claim, mm, plot_curves, pyplot, save_figure, select, sub_seeds, to_float
@@ -176,21 +174,11 @@ def make_pairs(
 
 
 def _mapping(method: str, seed: int):
-    if method == "pa":
-        return Procrustes()
-    if method == "lpa":
-        return LocalProcrustes(random_state=seed)
+    """A registered mapping, or ``lpa_cv``: LPA with its ``n_min`` chosen by held-out folds."""
     if method == "lpa_cv":
-        return AutoMapping(candidates=("lpa", "lpa_nmin4", "lpa_nmin10"), random_state=seed)
-    if method == "auto":
-        return AutoMapping(random_state=seed)
-    base = {
-        "gp_identity": "identity",
-        "gp_pa": "procrustes",
-        "gp_zero": "zero",
-        "gp_lpa": "local_procrustes",
-    }
-    return LocalGPMapping(base=base[method], random_state=seed)
+        lpas = ("lpa", "lpa_nmin4", "lpa_nmin10")
+        return make_mapping("auto", candidates=lpas, random_state=seed)
+    return make_mapping(method, random_state=seed)
 
 
 def _errors(
@@ -239,7 +227,7 @@ def run(config: Config, seed: int) -> list[dict]:
                 picked = ""
                 if method in _TARGET_ONLY:
                     if method == "target_gp":
-                        model = LocalGPMapping(base="zero", random_state=seeds[2])
+                        model = make_mapping("gp_zero", random_state=seeds[2])
                     else:
                         model = make_learner("lwpr")
                     model.fit(Zt[:, :nj], Zt[:, nj:])

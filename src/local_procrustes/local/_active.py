@@ -139,28 +139,3 @@ def suggest(est, n: int, X: np.ndarray) -> np.ndarray:
         taken[j] = True
         dist = np.minimum(dist, np.linalg.norm(Z - Z[j], axis=1))
     return pool[chosen]
-
-
-def support_gate(
-    est, X: np.ndarray, *, quantile: float | None = None, log_likelihood: float | None = None
-) -> tuple[np.ndarray, float]:
-    """Mask of the rows of `X` whose support reaches the threshold, and the threshold.
-
-    The threshold is ``support_threshold(est, quantile)`` (the documented rule:
-    a quantile of the training pairs' own log-likelihoods) or, when given, the
-    log-likelihood `log_likelihood` itself. Exactly one of the two is given.
-    """
-    if (quantile is None) == (log_likelihood is None):
-        raise ValueError("give exactly one of quantile and log_likelihood for the support gate")
-    if not hasattr(est, "gmm_"):
-        raise ValueError(
-            f"a support gate needs a mapping with a source mixture (LocalProcrustes); "
-            f"got {type(est).__name__}"
-        )
-    if quantile is not None:
-        threshold = support_threshold(est, quantile)
-    else:
-        if not np.isfinite(log_likelihood):
-            raise ValueError(f"the log-likelihood threshold must be finite; got {log_likelihood}")
-        threshold = float(log_likelihood)
-    return support(est, X).log_likelihood >= threshold, threshold

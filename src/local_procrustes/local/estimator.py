@@ -14,23 +14,15 @@ thread (see :mod:`local_procrustes._threads`).
 from __future__ import annotations
 
 import numpy as np
-from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.decomposition import PCA
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
 from .._linalg import fit_procrustes
+from .._mapping import MappingEstimator, register_mapping
 from .._projection import fit_projection, project
-from .._serialization import SerializableMixin
 from .._threads import limit_threads
-from .._validation import (
-    as_2d_float,
-    check_int,
-    check_n_features,
-    check_paired,
-    check_real,
-    check_target_present,
-)
+from .._validation import check_int, check_real, check_target_present
 from . import _active, _incremental
 from ._active import Support
 from ._kernels import log_normaliser
@@ -50,7 +42,7 @@ from ._split import cluster_error, initial_mixture
 from ._state import model_state, restored_attributes
 
 
-class LocalProcrustes(SerializableMixin, RegressorMixin, BaseEstimator):
+class LocalProcrustes(MappingEstimator):
     """Local Procrustes Analysis: a mixture of local Procrustes maps (Algorithm 1).
 
     The source latent points are clustered by the hierarchical 2-means
@@ -237,7 +229,7 @@ class LocalProcrustes(SerializableMixin, RegressorMixin, BaseEstimator):
         self.shrinkage = shrinkage
 
     # -- fitting -------------------------------------------------------------
-    def fit(self, X_source, X_target) -> LocalProcrustes:
+    def fit(self, X_source, X_target, **columns) -> LocalProcrustes:
         """Fit the mixture of local maps on row-paired data (Algorithm 1).
 
         Parameters
@@ -247,24 +239,26 @@ class LocalProcrustes(SerializableMixin, RegressorMixin, BaseEstimator):
         X_target : array-like of shape (n_samples, n_target) or (n_samples,)
             Target rows, row-paired with `X_source`; a 1-D array is one column
             (`predict` then returns 1-D).
+        **columns
+            ``source_columns=`` and ``target_columns=``, the column names
+            (see :meth:`MappingEstimator.fit`).
 
         Returns
         -------
         self : LocalProcrustes
         """
+        return super().fit(X_source, X_target, **columns)
+
+    def _validate_params(self) -> None:
         check_params(self)
-        check_target_present(X_target, type(self).__name__)
-        Xs, Xt, target_1d = check_paired(X_source, X_target, min_rows=2)
+
+    def _fit(self, Xs: np.ndarray, Xt: np.ndarray) -> None:
         n_min = resolve_n_min(self, *Xs.shape, Xt.shape[1])
         rng = check_random_state(self.random_state)
         with limit_threads(1):
-            self._fit(Xs, Xt, n_min, rng)
-        self._target_1d = target_1d
-        self.n_features_in_ = Xs.shape[1]
-        self.n_targets_ = Xt.shape[1]
-        return self
+            self._fit_mixture(Xs, Xt, n_min, rng)
 
-    def _fit(self, Xs: np.ndarray, Xt: np.ndarray, n_min: int, rng) -> None:
+    def _fit_mixture(self, Xs: np.ndarray, Xt: np.ndarray, n_min: int, rng) -> None:
         # With shared_dim, everything up to the local maps runs in the shared space.
         shared = local = None
         Ss, St = Xs, Xt
@@ -336,12 +330,6 @@ class LocalProcrustes(SerializableMixin, RegressorMixin, BaseEstimator):
             setattr(self, f"{name}_", getattr(stats, name))
 
     # -- prediction ------------------------------------------------------------
-    def _check_X(self, X_source) -> np.ndarray:
-        check_is_fitted(self)
-        X = as_2d_float(X_source, "X_source")
-        check_n_features(X, self.n_features_in_, type(self).__name__)
-        return X
-
     def _latent(self, X: np.ndarray) -> np.ndarray:
         """Source rows in the space of the mixture (shared space, then latent PCA)."""
         proj = self.shared_projection_source_
@@ -560,19 +548,36 @@ class LocalProcrustes(SerializableMixin, RegressorMixin, BaseEstimator):
             raise ValueError(f"n = {n} exceeds the number of candidates ({X.shape[0]}).")
         return _active.suggest(self, n, X)
 
-    # -- persistence hooks (see _serialization.SerializableMixin) ---------------
-    def _get_state(self):
-        state, arrays = model_state(self)
-        self._columns_state(state)
-        return state, arrays
+    def _describe(self) -> dict:
+        out = {"clusters": int(self.n_clusters_)}
+        if self.latent_dim is not None:
+            out["latent dimension"] = int(self.latent_dim)
+        return out
 
-    def _set_state(self, state, arrays):
+    # -- persistence hooks (see _mapping.MappingEstimator) ----------------------
+    def _state(self):
+        return model_state(self)
+
+    def _load_state(self, state, arrays):
         for name, value in restored_attributes(self, state, arrays).items():
             setattr(self, name, value)
-        self._restore_columns(state)
 
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.multi_output = True
-        tags.target_tags.required = True
-        return tags
+
+@register_mapping("lpa", "Local Procrustes Analysis as the paper defines it (Algorithm 1)")
+def _make_lpa(width, random_state, **params) -> LocalProcrustes:
+    return LocalProcrustes(**{"random_state": random_state, **params})
+
+
+def _lpa_scaled_n_min(factor: int):
+    def make(width, random_state, **params) -> LocalProcrustes:
+        return LocalProcrustes(**{"n_min": factor * width, "random_state": random_state, **params})
+
+    return make
+
+
+for _factor in (4, 10):
+    register_mapping(
+        f"lpa_nmin{_factor}",
+        f"LPA with n_min = {_factor} x the row width (its hyper-parameter chosen from the pairs)",
+        needs_width=True,
+    )(_lpa_scaled_n_min(_factor))

@@ -1,20 +1,34 @@
-"""Mappings built on PA and LPA: a local-GP correction and an automatic choice among mappings.
+"""Mapping estimators built on PA and LPA, and the one registry of mapping names.
 
 :class:`LocalGPMapping` (a base map plus local exact GP experts) and
 :class:`AutoMapping` (the default of the transfer entry points: picks among
-PA, LPA and GP-corrected maps by a held-out split of the pairs).
+PA, LPA and GP-corrected maps by held-out folds of the pairs);
+:class:`ChainMapping` (the source's kinematic chain calibrated on the pairs,
+names ``"chain"`` and ``"chain_gp"``; :func:`export_urdf` writes its chain as a URDF). Every mapping
+derives from :class:`MappingEstimator`; :func:`make_mapping` builds one by
+its registered name (:func:`mapping_names`: ``"pa"``, ``"lpa"``, ``"gp"``,
+``"gp_identity"``, …, ``"auto"``). Importing this package registers them all.
 """
 
-from .auto import CANDIDATES, DEFAULT_CANDIDATES, AutoMapping, make_candidate
-from .gp import GPSupport, LocalGPMapping, fit_hyperparameters, identical_columns
+from .._mapping import (
+    MappingEstimator,
+    identical_columns,
+    make_mapping,
+    mapping_names,
+    mapping_summary,
+)
+from .auto import DEFAULT_CANDIDATES, AutoMapping
+from .gp import GPSupport, LocalGPMapping, fit_hyperparameters
 
 __all__ = [
-    "CANDIDATES",
     "DEFAULT_CANDIDATES",
     "AutoMapping",
     "GPSupport",
     "LocalGPMapping",
+    "MappingEstimator",
     "fit_hyperparameters",
     "identical_columns",
-    "make_candidate",
+    "make_mapping",
+    "mapping_names",
+    "mapping_summary",
 ]

@@ -10,7 +10,9 @@ worse than PA on the held-out pairs in either measure). The winner is then refit
 Target columns equal to a source column in every pair (the joint angles, when
 both arms get the same commands) are copied exactly, whatever the winner.
 
-Candidates (names of :data:`CANDIDATES`):
+Candidates are registered mapping names (:func:`~local_procrustes.mappings.mapping_names`,
+built by :func:`~local_procrustes.mappings.make_mapping`); by default
+:data:`DEFAULT_CANDIDATES`. Among them:
 
 * ``pa`` — :class:`~local_procrustes.Procrustes`;
 * ``lpa``, ``lpa_nmin4``, ``lpa_nmin10`` — :class:`~local_procrustes.LocalProcrustes`
@@ -18,74 +20,50 @@ Candidates (names of :data:`CANDIDATES`):
   width: LPA's hyper-parameter chosen from the pairs by the validation split;
 * ``gp_identity``, ``gp_pa``, ``gp_zero``, ``gp_lpa`` —
   :class:`~local_procrustes.mappings.LocalGPMapping` correcting the identity
-  (same widths only), PA, nothing, or LPA.
+  (same widths only), PA, nothing, or LPA; a GP candidate learns its kernel once, on
+  the first fold, and keeps it for the others.
 
-Large sets of pairs are ranked on a random subset of ``max_selection_pairs``
-of them (the ranking of smooth maps is stable in N, and this keeps the
+A candidate that cannot be fitted on the folds does not compete; a warning names it and
+its reason (``failures_``). Large sets of pairs are ranked on a random subset of
+``max_selection_pairs`` of them (the ranking of smooth maps is stable in N, and this keeps the
 selection within a fixed cost); the winner is refitted on every pair.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Sequence
 
 import numpy as np
-from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 
-from .._serialization import SerializableMixin
-from .._validation import (
-    as_2d_float,
-    as_generator,
-    check_int,
-    check_n_features,
-    check_paired,
-    check_target_present,
+from .._mapping import (
+    MappingEstimator,
+    check_mapping_names,
+    make_mapping,
+    nested_state,
+    register_mapping,
+    restore_nested,
 )
-from ..local import LocalProcrustes
-from ..procrustes import Procrustes
-from .gp import LocalGPMapping, identical_columns
+from .._validation import as_generator, check_int
+from .gp import LocalGPMapping, kernel_of
 
-__all__ = ["CANDIDATES", "DEFAULT_CANDIDATES", "AutoMapping", "make_candidate"]
+__all__ = ["CHAIN_CANDIDATES", "DEFAULT_CANDIDATES", "AutoMapping"]
 
+DEFAULT_CANDIDATES = ("pa", "gp_identity", "gp_pa", "gp_zero")
+"""The candidates of :class:`AutoMapping` by default: PA (the reference of the maximum-error
+rule) and the GP corrections that won in ``bench/bench_realarms.py`` (BENCHMARKS.md, "Real
+arms"). The LPA candidates (``lpa``, ``lpa_nmin4``, ``lpa_nmin10``, ``gp_lpa``) never won
+there and cost most of the fit; any name of :func:`~local_procrustes.mappings.mapping_names`
+but ``auto`` may be listed."""
 
-def _lpa(factor: int | None) -> Callable:
-    def make(width: int, seed: int):
-        return LocalProcrustes(n_min=None if factor is None else factor * width, random_state=seed)
-
-    return make
-
-
-def _gp(base: str) -> Callable:
-    def make(width: int, seed: int):
-        return LocalGPMapping(base=base, random_state=seed)
-
-    return make
-
-
-CANDIDATES: dict[str, Callable] = {
-    "pa": lambda width, seed: Procrustes(),
-    "lpa": _lpa(None),
-    "lpa_nmin4": _lpa(4),
-    "lpa_nmin10": _lpa(10),
-    "gp_identity": _gp("identity"),
-    "gp_pa": _gp("procrustes"),
-    "gp_zero": _gp("zero"),
-    "gp_lpa": _gp("local_procrustes"),
-}
-"""Candidate name -> ``factory(row_width, seed)`` returning an unfitted estimator."""
-
-DEFAULT_CANDIDATES = ("pa", "lpa", "lpa_nmin4", "gp_identity", "gp_pa", "gp_zero")
-"""The candidates of :class:`AutoMapping` by default (``gp_lpa`` and ``lpa_nmin10``
-are measured in BENCHMARKS.md but never won there, and cost more)."""
-
-# Classes an AutoMapping file may hold as its winner.
-_CLASSES = {
-    "Procrustes": Procrustes,
-    "LocalProcrustes": LocalProcrustes,
-    "LocalGPMapping": LocalGPMapping,
-}
+# The order the candidates' seeds are drawn in (that of BENCHMARKS.md's figures).
+_SEED_ORDER = (
+    "pa", "lpa", "lpa_nmin4", "lpa_nmin10", "gp_identity", "gp_pa", "gp_zero", "gp_lpa"
+)  # fmt: skip
+CHAIN_CANDIDATES = ("chain", "chain_gp")
+"""The structure-aware candidates, added to the defaults when a source chain is given."""
 _PREFIX = "estimator__"
 # Below this many pairs there is nothing to hold out: PA is fitted directly.
 _MIN_PAIRS = 10
@@ -95,25 +73,23 @@ _MIN_PAIRS = 10
 _SELECTION_N_HYPER = 300
 
 
-def make_candidate(name: str, width: int, random_state=None):
-    """An unfitted candidate estimator by its name in :data:`CANDIDATES`."""
-    if name not in CANDIDATES:
-        raise ValueError(f"unknown candidate {name!r}; known: {', '.join(CANDIDATES)}.")
-    seed = int(as_generator(random_state).integers(2**31 - 1))
-    return CANDIDATES[name](width, seed)
+def _searched(gp: LocalGPMapping) -> bool:
+    """Whether `gp` learned a kernel (not the placeholder of a GP with nothing to correct)."""
+    return bool(gp.free_columns_.size) and bool(np.any(gp.residual_scale_ != 1.0))
 
 
 def _row_errors(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum((pred - truth) ** 2, axis=1))
 
 
-class AutoMapping(SerializableMixin, RegressorMixin, BaseEstimator):
+class AutoMapping(MappingEstimator):
     """The mapping with the lowest held-out error among PA, LPA and GP-corrected maps.
 
     Parameters
     ----------
     candidates : sequence of str or None, default=None
-        Names from :data:`CANDIDATES`; None: :data:`DEFAULT_CANDIDATES`. PA is
+        Registered mapping names (:func:`~local_procrustes.mappings.mapping_names`);
+        None: :data:`DEFAULT_CANDIDATES`. PA is
         always scored (it is the reference of the maximum-error rule) but only
         chosen when listed; if no listed candidate meets PA's maximum error, the
         lowest RMSE wins. ``gp_identity`` is skipped when the sides have
@@ -128,6 +104,15 @@ class AutoMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         At most this many pairs (a random subset) are used for the ranking.
     copy_identical : bool, default=True
         Copy target columns that equal a source column in every pair.
+    source_chain : str or None, default=None
+        The source robot's kinematic chain, a ``load_description`` name or a URDF
+        file (with `source_tip`): the structure-aware candidates ``chain`` and
+        ``chain_gp`` (:class:`~local_procrustes.mappings.ChainMapping`, the
+        target's chain calibrated from the source's) then join the default
+        candidates, and take it wherever they are listed. A string, so that the
+        model file can store it.
+    source_base, source_tip : str or None, default=None
+        The URDF's base and tip links (see :class:`~local_procrustes.mappings.ChainMapping`).
     random_state : int, RandomState, Generator or None, default=None
         Seeds the split and every candidate.
 
@@ -140,6 +125,9 @@ class AutoMapping(SerializableMixin, RegressorMixin, BaseEstimator):
     validation_rmse_, validation_max_error_ : dict of str to float
         Held-out RMSE and maximum error of every candidate (inf if it failed to
         fit on the split).
+    failures_ : dict of str to str
+        The candidates that could not be fitted on a split, with the reason (a
+        warning names them too).
     n_validation_ : int
         Held-out pairs, pooled over the folds (0 below 10 pairs, where PA is
         fitted directly).
@@ -167,57 +155,96 @@ class AutoMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         n_splits: int = 3,
         max_selection_pairs: int = 1500,
         copy_identical: bool = True,
+        source_chain: str | None = None,
+        source_base: str | None = None,
+        source_tip: str | None = None,
         random_state=None,
     ):
         self.candidates = candidates
         self.n_splits = n_splits
         self.max_selection_pairs = max_selection_pairs
         self.copy_identical = copy_identical
+        self.source_chain = source_chain
+        self.source_base = source_base
+        self.source_tip = source_tip
         self.random_state = random_state
 
     def _candidate_names(self, same_width: bool) -> list[str]:
-        if isinstance(self.candidates, str):
-            raise TypeError("candidates must be a sequence of names, not one string.")
-        names = list(DEFAULT_CANDIDATES if self.candidates is None else self.candidates)
-        for name in names:
-            if name not in CANDIDATES:
-                raise ValueError(f"unknown candidate {name!r}; known: {', '.join(CANDIDATES)}.")
+        default = DEFAULT_CANDIDATES
+        if self.source_chain is not None:
+            default = (*DEFAULT_CANDIDATES, *CHAIN_CANDIDATES)
+        names = check_mapping_names(default if self.candidates is None else self.candidates)
+        if self.source_chain is None and set(names) & set(CHAIN_CANDIDATES):
+            raise ValueError("the chain candidates need the source's chain: give source_chain=.")
+        if "auto" in names:
+            raise ValueError("an AutoMapping cannot be its own candidate ('auto').")
         if not same_width:
             names = [n for n in names if n != "gp_identity"]
         if not names:
             raise ValueError("no candidate applies to sides of different widths; add 'pa'.")
         return list(dict.fromkeys(names))
 
-    def fit(self, X_source, X_target) -> AutoMapping:
-        """Rank the candidates on held-out folds, then refit the winner on all pairs.
-
-        Parameters
-        ----------
-        X_source : array-like of shape (n_samples, n_source)
-        X_target : array-like of shape (n_samples, n_target) or (n_samples,)
-
-        Returns
-        -------
-        self : AutoMapping
-        """
+    def _validate_params(self) -> None:
+        for name in ("source_chain", "source_base", "source_tip"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, str):
+                raise TypeError(
+                    f"{name} must be a string (a description name, URDF path or link) or None; "
+                    f"got {type(value).__name__}. Pass a KinematicChain to ChainMapping directly."
+                )
         check_int(self.n_splits, "n_splits", low=2)
         check_int(self.max_selection_pairs, "max_selection_pairs", low=_MIN_PAIRS)
-        if not isinstance(self.copy_identical, (bool, np.bool_)):
-            raise TypeError(f"copy_identical must be a bool; got {self.copy_identical!r}.")
-        check_target_present(X_target, type(self).__name__)
-        Xs, Xt, self._target_1d = check_paired(X_source, X_target, min_rows=2)
+        self._candidate_names(True)
+
+    def _min_pairs(self, n_source: int, n_target: int) -> int:
+        # PA, the reference of the maximum-error rule, must be determined.
+        return n_source + 1
+
+    def _candidate(self, name: str, width: int, seed: int, selecting: bool):
+        chain = {}
+        if name in CHAIN_CANDIDATES:
+            chain = {
+                "source_chain": self.source_chain,
+                "source_base": self.source_base,
+                "source_tip": self.source_tip,
+            }
+        est = make_mapping(name, width=width, random_state=seed, **chain)
+        if selecting and isinstance(est, LocalGPMapping):
+            est.set_params(n_hyper=min(est.n_hyper, _SELECTION_N_HYPER))
+        return est
+
+    def _score(self, name, Xs, Xt, folds, free, seed) -> tuple[float, float]:
+        """Pooled held-out RMSE and maximum error of one candidate over the folds.
+
+        A GP candidate learns its kernel on the first fold's training pairs and keeps it
+        for the other folds: the search is most of a GP's fit, and the folds are draws of
+        the same pairs (the refitted winner searches its own kernel on all of them).
+        """
+        errors, kernel = [], None
+        for k, val in enumerate(folds):
+            train = np.concatenate([f for j, f in enumerate(folds) if j != k])
+            est = self._candidate(name, Xs.shape[1], seed, selecting=True)
+            if kernel is not None:
+                est.set_params(kernel=kernel, optimize_kernel=False)
+            est.fit(Xs[train], Xt[train])
+            if isinstance(est, LocalGPMapping) and kernel is None and _searched(est):
+                kernel = kernel_of(est)
+            pred = np.asarray(est.predict(Xs[val])).reshape(val.size, -1)
+            errors.append(_row_errors(pred[:, free], Xt[val][:, free]))
+        err = np.concatenate(errors)
+        return float(np.sqrt(np.mean(err**2))), float(err.max())
+
+    def _fit(self, Xs: np.ndarray, Xt: np.ndarray) -> None:
         n, width = Xs.shape
-        self.n_features_in_, self.n_targets_ = width, Xt.shape[1]
         names = self._candidate_names(width == self.n_targets_)
         scored = names if "pa" in names else ["pa", *names]
         rng = as_generator(self.random_state)
-        seeds = {name: int(rng.integers(2**31 - 1)) for name in CANDIDATES}
-        if self.copy_identical:
-            self.copy_from_ = identical_columns(Xs, Xt)
-        else:
-            self.copy_from_ = np.full(self.n_targets_, -1, dtype=np.int64)
+        # One seed a candidate, drawn in a fixed order of names, so a candidate's numbers do
+        # not depend on which others are listed (the order of the measured figures).
+        extra = sorted(set(scored) - set(_SEED_ORDER))
+        seeds = {name: int(rng.integers(2**31 - 1)) for name in (*_SEED_ORDER, *extra)}
         free = self.copy_from_ < 0
-        self.validation_rmse_, self.validation_max_error_ = {}, {}
+        self.validation_rmse_, self.validation_max_error_, self.failures_ = {}, {}, {}
         if n < _MIN_PAIRS:
             self.n_validation_ = 0
             best = "pa" if "pa" in names else names[0]
@@ -226,50 +253,34 @@ class AutoMapping(SerializableMixin, RegressorMixin, BaseEstimator):
             folds = np.array_split(order, min(self.n_splits, order.size))
             self.n_validation_ = int(order.size)
             for name in scored:
-                errors = []
                 try:
-                    for k, val in enumerate(folds):
-                        train = np.concatenate([f for j, f in enumerate(folds) if j != k])
-                        est = CANDIDATES[name](width, seeds[name])
-                        if isinstance(est, LocalGPMapping):
-                            est.set_params(n_hyper=min(est.n_hyper, _SELECTION_N_HYPER))
-                        est.fit(Xs[train], Xt[train])
-                        pred = np.asarray(est.predict(Xs[val])).reshape(val.size, -1)
-                        errors.append(_row_errors(pred[:, free], Xt[val][:, free]))
-                    err = np.concatenate(errors)
-                    rmse, worst = float(np.sqrt(np.mean(err**2))), float(err.max())
-                except (ValueError, np.linalg.LinAlgError):
+                    rmse, worst = self._score(name, Xs, Xt, folds, free, seeds[name])
+                except (ValueError, np.linalg.LinAlgError) as err:
                     # A candidate that cannot be fitted on these pairs (too few for its
-                    # clusters, a singular kernel) simply does not compete.
+                    # clusters, a singular kernel) does not compete; the user is told.
                     rmse = worst = math.inf
+                    self.failures_[name] = str(err)
                 self.validation_rmse_[name] = rmse
                 self.validation_max_error_[name] = worst
+            if self.failures_:
+                warnings.warn(
+                    "AutoMapping: candidates not scored on these pairs: "
+                    + "; ".join(f"{k} ({v})" for k, v in self.failures_.items()),
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
             bound = self.validation_max_error_["pa"]
             allowed = [m for m in names if self.validation_max_error_[m] <= bound] or names
             best = min(allowed, key=lambda m: (self.validation_rmse_[m], names.index(m)))
         self.best_ = best
-        self.estimator_ = CANDIDATES[best](width, seeds[best]).fit(Xs, Xt)
-        return self
+        # The winner searches its own kernel on all pairs from the default start: a warm
+        # start from the selection's kernel saved a quarter of that search but ended in a
+        # worse optimum on UR3 -> UR5 at N = 1000 (0.073 against 0.031 mm, bench_realarms).
+        est = self._candidate(best, width, seeds[best], selecting=False)
+        self.estimator_ = est.fit(Xs, Xt)
 
-    def predict(self, X_source) -> np.ndarray:
-        """Map source rows with the chosen candidate (copied columns exact).
-
-        Parameters
-        ----------
-        X_source : array-like of shape (n_queries, n_source)
-
-        Returns
-        -------
-        X_target : ndarray of shape (n_queries, n_target)
-            (or (n_queries,) when the model was fitted on a 1-D target).
-        """
-        check_is_fitted(self)
-        X = as_2d_float(X_source, "X_source")
-        check_n_features(X, self.n_features_in_, type(self).__name__)
-        out = np.asarray(self.estimator_.predict(X), dtype=float).reshape(X.shape[0], -1)
-        copied = self.copy_from_ >= 0
-        out[:, copied] = X[:, self.copy_from_[copied]]
-        return out[:, 0] if self._target_1d else out
+    def _predict(self, X: np.ndarray) -> np.ndarray:
+        return self.estimator_.predict(X)
 
     @property
     def n_clusters_(self) -> int | None:
@@ -280,33 +291,44 @@ class AutoMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         return getattr(est, "n_clusters_", None)
 
     @property
-    def support(self):
-        """The chosen candidate's ``support(X_source)`` (LPA's mixture, or the GP's distance).
+    def has_support(self) -> bool:
+        """Whether the chosen candidate has a support score (PA has none)."""
+        check_is_fitted(self)
+        return self.estimator_.has_support
 
-        An attribute only when the chosen candidate has one (PA has none), so
-        that ``hasattr(auto, "support")`` tells whether support scores exist.
+    def support(self, X_source):
+        """The chosen candidate's support (LPA's mixture, or the GP's distance).
+
+        Raises
+        ------
+        NotImplementedError
+            If the chosen candidate has none (see :attr:`has_support`).
         """
-        check_is_fitted(self)
-        if not hasattr(self.estimator_, "support"):
-            raise AttributeError(f"the chosen candidate {self.best_!r} has no support score")
-        return self.estimator_.support
+        X = self._check_X(X_source)
+        if not self.has_support:
+            raise NotImplementedError(f"the chosen candidate {self.best_!r} has no support score")
+        return self.estimator_.support(X)
 
-    @property
-    def support_threshold(self):
-        """The chosen candidate's ``support_threshold(quantile)`` (see :attr:`support`)."""
+    def support_threshold(self, quantile: float) -> float:
+        """The chosen candidate's ``support_threshold(quantile)`` (see :meth:`support`)."""
         check_is_fitted(self)
-        if not hasattr(self.estimator_, "support_threshold"):
-            raise AttributeError(f"the chosen candidate {self.best_!r} has no support score")
-        return self.estimator_.support_threshold
+        if not self.has_support:
+            raise NotImplementedError(f"the chosen candidate {self.best_!r} has no support score")
+        return self.estimator_.support_threshold(quantile)
 
-    # -- persistence hooks (see _serialization.SerializableMixin) ------------------------------
-    def _get_state(self):
-        est = self.estimator_
-        est_state, est_arrays = est._get_state()
+    def _describe(self) -> dict:
+        out = {"chosen": self.best_}
+        for name, rmse in self.validation_rmse_.items():
+            worst = self.validation_max_error_[name]
+            out[f"held-out {name}"] = f"RMSE {rmse:.4g}, max {worst:.4g}"
+        for name, reason in getattr(self, "failures_", {}).items():
+            out[f"not scored: {name}"] = reason
+        out.update({f"{self.best_}: {k}": v for k, v in self.estimator_._describe().items()})
+        return out
+
+    # -- persistence hooks (see _mapping.MappingEstimator) --------------------------------------
+    def _state(self):
         state = {
-            "n_features_in_": self.n_features_in_,
-            "n_targets_": self.n_targets_,
-            "target_1d": self._target_1d,
             "best_": self.best_,
             "n_validation_": self.n_validation_,
             # JSON has no infinity: a failed candidate is stored as None.
@@ -316,21 +338,12 @@ class AutoMapping(SerializableMixin, RegressorMixin, BaseEstimator):
             "validation_max_error_": {
                 k: (v if math.isfinite(v) else None) for k, v in self.validation_max_error_.items()
             },
-            "estimator": {
-                "class": type(est).__name__,
-                "params": est.get_params(deep=False),
-                "state": est_state,
-            },
+            "failures_": dict(self.failures_),
         }
-        arrays = {"copy_from_": self.copy_from_}
-        arrays.update({_PREFIX + k: v for k, v in est_arrays.items()})
-        self._columns_state(state)
+        state["estimator"], arrays = nested_state(self.estimator_, _PREFIX)
         return state, arrays
 
-    def _set_state(self, state, arrays):
-        self.n_features_in_ = int(state["n_features_in_"])
-        self.n_targets_ = int(state["n_targets_"])
-        self._target_1d = bool(state["target_1d"])
+    def _load_state(self, state, arrays):
         self.best_ = str(state["best_"])
         self.n_validation_ = int(state["n_validation_"])
         self.validation_rmse_ = {
@@ -341,24 +354,15 @@ class AutoMapping(SerializableMixin, RegressorMixin, BaseEstimator):
             str(k): (math.inf if v is None else float(v))
             for k, v in state["validation_max_error_"].items()
         }
-        self.copy_from_ = np.asarray(arrays["copy_from_"], dtype=np.int64)
-        if self.copy_from_.shape != (self.n_targets_,):
-            raise ValueError("copy_from_ does not match the target width")
-        saved = state["estimator"]
-        if saved["class"] not in _CLASSES:
-            raise ValueError(f"unknown estimator class {saved['class']!r}")
-        est = _CLASSES[saved["class"]](**saved["params"])
-        est._set_state(
-            saved["state"],
-            {k[len(_PREFIX) :]: v for k, v in arrays.items() if k.startswith(_PREFIX)},
-        )
+        self.failures_ = {str(k): str(v) for k, v in state.get("failures_", {}).items()}
+        est = restore_nested(state["estimator"], arrays, _PREFIX)
+        if not isinstance(est, MappingEstimator) or isinstance(est, AutoMapping):
+            raise ValueError(f"an AutoMapping cannot hold a {type(est).__name__}")
         if est.n_features_in_ != self.n_features_in_:
             raise ValueError("the stored estimator does not match the source width")
         self.estimator_ = est
-        self._restore_columns(state)
 
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.multi_output = True
-        tags.target_tags.required = True
-        return tags
+
+@register_mapping("auto", "the lowest held-out error among PA, LPA and GP-corrected maps")
+def _make_auto(width, random_state, **params) -> AutoMapping:
+    return AutoMapping(**{"random_state": random_state, **params})

@@ -37,24 +37,24 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy import linalg, optimize
 from scipy.spatial import cKDTree
-from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.cluster import KMeans
 from sklearn.utils.validation import check_is_fitted
 
-from .._gp import ard_negative_log_likelihood
-from .._serialization import SerializableMixin
+from .._gp import MAPPING_BOUNDS, RELATIVE_JITTER, fit_ard_hyperparameters, solve_jittered
+from .._mapping import (
+    MappingEstimator,
+    identical_columns,
+    nested_state,
+    register_mapping,
+    restore_nested,
+)
 from .._threads import limit_threads
 from .._validation import (
-    as_2d_float,
     as_generator,
     check_choice,
     check_int,
-    check_n_features,
-    check_paired,
     check_real,
-    check_target_present,
 )
 from ..local import LocalProcrustes
 from ..procrustes import Procrustes
@@ -64,10 +64,6 @@ __all__ = ["GPSupport", "LocalGPMapping", "fit_hyperparameters", "identical_colu
 _BASES = ("auto", "identity", "procrustes", "local_procrustes", "zero")
 # Queries are scored in blocks so the (block, expert_size) kernel stays ~64 MB.
 _BLOCK_ROWS = 8192
-# Relative jitter on the kernel diagonal: the data are often noise-free (the
-# white-noise level runs to its lower bound), and this keeps the Cholesky
-# factorisation of a 1000-point kernel well-conditioned (cond <~ 1e10).
-_JITTER = 1e-10
 _SUPPORT_LEVELS = np.linspace(0.0, 1.0, 101)
 
 
@@ -85,44 +81,23 @@ class GPSupport(NamedTuple):
     far: np.ndarray
 
 
-def identical_columns(X_source: np.ndarray, X_target: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
-    """For each target column, the source column equal to it in every row, or -1.
-
-    Equal means ``|s - t| <= rtol · max(1, max|t|)`` in every row: a logged
-    copy, or positions matched by inverse kinematics to 1e-10 m
-    (:func:`~local_procrustes.datasets.workspace_pairs`); 1e-9 is also the
-    exactness the copied columns promise. The same-index source column is
-    preferred.
-    """
-    n_target = X_target.shape[1]
-    out = np.full(n_target, -1, dtype=np.int64)
-    for j in range(n_target):
-        t = X_target[:, j]
-        tol = rtol * max(1.0, float(np.max(np.abs(t))))
-        order = [j] if j < X_source.shape[1] else []
-        order += [i for i in range(X_source.shape[1]) if i != j]
-        for i in order:
-            if np.max(np.abs(X_source[:, i] - t)) <= tol:
-                out[j] = i
-                break
-    return out
-
-
-_LOG_BOUNDS_AMPLITUDE = (math.log(1e-3), math.log(1e3))
-_LOG_BOUNDS_LENGTH = (math.log(1e-2), math.log(1e5))
-_LOG_BOUNDS_NOISE = (math.log(1e-12), math.log(1.0))
-
-
-def fit_hyperparameters(S: np.ndarray, Y: np.ndarray, maxiter: int = 200) -> tuple:
+def fit_hyperparameters(
+    S: np.ndarray, Y: np.ndarray, maxiter: int = 200, start: tuple | None = None
+) -> tuple:
     """ARD squared-exponential kernel plus white noise, by maximum marginal likelihood.
 
     The kernel ``k(s, s') = a · exp(-Σ_d (s_d - s'_d)² / (2 l_d²)) + σ² δ`` is
     shared by the columns of `Y` (their log-likelihoods add, as in
     scikit-learn's `GaussianProcessRegressor` with a multi-column target). The
     negative log marginal likelihood and its analytic gradient in the log
-    parameters (Rasmussen & Williams 2006, eq. 5.9;
-    :func:`local_procrustes._gp.ard_negative_log_likelihood`) go to L-BFGS-B from
-    ``a = 1, l = 1, σ² = 1e-4`` (inputs and targets standardised).
+    parameters (Rasmussen & Williams 2006, eq. 5.9) go to L-BFGS-B from
+    ``a = 1, l = 1, σ² = 1e-4`` (inputs and targets standardised) within
+    :data:`local_procrustes._gp.MAPPING_BOUNDS`, through the package's one GP
+    core (:func:`local_procrustes._gp.fit_ard_hyperparameters`, which warns
+    when the search ends on `maxiter` instead of its tolerance).
+
+    `start`, an ``(amplitude, length_scales, noise)`` of an earlier search on
+    pairs of the same kind, replaces that default start (a warm start).
 
     Returns
     -------
@@ -131,20 +106,23 @@ def fit_hyperparameters(S: np.ndarray, Y: np.ndarray, maxiter: int = 200) -> tup
     noise : float
     """
     d = S.shape[1]
-
-    def objective(theta):
-        return ard_negative_log_likelihood(theta, S, Y, relative_jitter=_JITTER)
-
-    theta0 = np.concatenate([[0.0], np.zeros(d), [math.log(1e-4)]])
-    bounds = [_LOG_BOUNDS_AMPLITUDE] + [_LOG_BOUNDS_LENGTH] * d + [_LOG_BOUNDS_NOISE]
-    res = optimize.minimize(
-        objective, theta0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": maxiter}
-    )
-    theta = res.x
+    if start is None:
+        theta0 = np.concatenate([[0.0], np.zeros(d), [math.log(1e-4)]])
+    else:
+        theta0 = np.log(np.concatenate([[start[0]], start[1], [start[2]]]))
+    theta = fit_ard_hyperparameters(
+        S,
+        Y,
+        theta0,
+        MAPPING_BOUNDS,
+        relative_jitter=RELATIVE_JITTER,
+        max_iter=maxiter,
+        who="LocalGPMapping",
+    ).theta
     return float(np.exp(theta[0])), np.exp(theta[1 : 1 + d]), float(np.exp(theta[-1]))
 
 
-class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
+class LocalGPMapping(MappingEstimator):
     """Base map plus a Gaussian-process correction made of local exact GP experts.
 
     Parameters
@@ -172,6 +150,17 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         4.6 µm) and predict twice as fast.
     copy_identical : bool, default=True
         Copy target columns that equal a source column in every pair.
+    kernel : dict or None, default=None
+        Kernel hyper-parameters ``{"amplitude": a, "length_scales": [l_1, …],
+        "noise": σ²}`` (in the standardised units of the fitted attributes of the
+        same names): the start of the marginal-likelihood search, or, with
+        ``optimize_kernel=False``, the kernel itself (as scikit-learn's
+        ``GaussianProcessRegressor(kernel, optimizer=None)``). To reuse one search
+        over several fits of the same kind of pairs, as
+        :class:`~local_procrustes.mappings.AutoMapping` does across its folds.
+        None: the search starts from ``a = 1, l = 1, σ² = 1e-4``.
+    optimize_kernel : bool, default=True
+        Search the hyper-parameters (False needs `kernel`).
     random_state : int, RandomState, Generator or None, default=None
         Seeds the hyper-parameter subsample, k-means and an LPA base.
 
@@ -222,6 +211,8 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         expert_size: int = 500,
         overlap: float = 3.0,
         copy_identical: bool = True,
+        kernel: dict | None = None,
+        optimize_kernel: bool = True,
         random_state=None,
     ):
         self.base = base
@@ -230,6 +221,8 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         self.expert_size = expert_size
         self.overlap = overlap
         self.copy_identical = copy_identical
+        self.kernel = kernel
+        self.optimize_kernel = optimize_kernel
         self.random_state = random_state
 
     # -- fit -----------------------------------------------------------------------------------
@@ -239,31 +232,20 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         check_int(self.max_exact, "max_exact", low=2)
         check_int(self.expert_size, "expert_size", low=2)
         check_real(self.overlap, "overlap", low=1.0)
-        if not isinstance(self.copy_identical, (bool, np.bool_)):
-            raise TypeError(f"copy_identical must be a bool; got {self.copy_identical!r}.")
+        if self.kernel is not None:
+            _check_kernel(self.kernel)
+        if not isinstance(self.optimize_kernel, (bool, np.bool_)):
+            raise TypeError(f"optimize_kernel must be a bool; got {self.optimize_kernel!r}.")
+        if not self.optimize_kernel and self.kernel is None:
+            raise ValueError("optimize_kernel=False needs a kernel to keep; got kernel=None.")
 
-    def fit(self, X_source, X_target) -> LocalGPMapping:
-        """Fit the base map and the GP correction on row-paired data.
+    def _min_pairs(self, n_source: int, n_target: int) -> int:
+        # The base map must be determined before its residual is learned.
+        return n_source + 1 if self.base == "procrustes" else 2
 
-        Parameters
-        ----------
-        X_source : array-like of shape (n_samples, n_source)
-        X_target : array-like of shape (n_samples, n_target) or (n_samples,)
-
-        Returns
-        -------
-        self : LocalGPMapping
-        """
-        self._validate_params()
-        check_target_present(X_target, type(self).__name__)
-        Xs, Xt, self._target_1d = check_paired(X_source, X_target, min_rows=2)
+    def _fit(self, Xs: np.ndarray, Xt: np.ndarray) -> None:
         rng = as_generator(self.random_state)
         n_source = Xs.shape[1]
-        self.n_features_in_, self.n_targets_ = n_source, Xt.shape[1]
-        if self.copy_identical:
-            self.copy_from_ = identical_columns(Xs, Xt)
-        else:
-            self.copy_from_ = np.full(self.n_targets_, -1, dtype=np.int64)
         self.free_columns_ = np.flatnonzero(self.copy_from_ < 0)
         base = self.base
         if base == "auto":
@@ -282,7 +264,6 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
                 seed = int(rng.integers(2**31 - 1))
                 self.base_estimator_ = LocalProcrustes(random_state=seed).fit(Xs, Xt)
             self._fit_gp(Xs, Xt, rng)
-        return self
 
     def _base_predict(self, X: np.ndarray) -> np.ndarray:
         """The base map's prediction of the free target columns."""
@@ -317,7 +298,10 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
             Rn = np.zeros_like(Rn)
         else:
             sub = rng.choice(n, size=min(n, self.n_hyper), replace=False)
-            self.amplitude_, self.length_scales_, self.noise_ = fit_hyperparameters(S[sub], Rn[sub])
+            start = None if self.kernel is None else _check_kernel(self.kernel, d)
+            if self.optimize_kernel:
+                start = fit_hyperparameters(S[sub], Rn[sub], start=start)
+            self.amplitude_, self.length_scales_, self.noise_ = start
         Z = S / self.length_scales_
         self.train_inputs_ = Z
         m = n if n <= self.max_exact else min(n, self.expert_size)
@@ -347,28 +331,8 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
             (X[:, self.input_columns_] - self.input_mean_) / self.input_scale_ / self.length_scales_
         )
 
-    def _check_X(self, X_source) -> np.ndarray:
-        check_is_fitted(self)
-        X = as_2d_float(X_source, "X_source")
-        check_n_features(X, self.n_features_in_, type(self).__name__)
-        return X
-
-    def predict(self, X_source) -> np.ndarray:
-        """Map source rows into the target space.
-
-        Parameters
-        ----------
-        X_source : array-like of shape (n_queries, n_source)
-
-        Returns
-        -------
-        X_target : ndarray of shape (n_queries, n_target)
-            (or (n_queries,) when the model was fitted on a 1-D target).
-        """
-        X = self._check_X(X_source)
+    def _predict(self, X: np.ndarray) -> np.ndarray:
         out = np.empty((X.shape[0], self.n_targets_))
-        copied = self.copy_from_ >= 0
-        out[:, copied] = X[:, self.copy_from_[copied]]
         cols = self.free_columns_
         if cols.size:
             with limit_threads(1):
@@ -377,7 +341,7 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
                     + self.residual_mean_
                     + (self.residual_scale_ * self._correction(self._inputs(X)))
                 )
-        return out[:, 0] if self._target_1d else out
+        return out
 
     def _correction(self, Z: np.ndarray) -> np.ndarray:
         """The experts' standardised residual at rows `Z` (kernel metric)."""
@@ -452,7 +416,6 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
 
     # -- persistence hooks (see _serialization.SerializableMixin) ------------------------------
     _ARRAYS = (
-        "copy_from_",
         "free_columns_",
         "input_columns_",
         "input_mean_",
@@ -466,13 +429,18 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         "expert_alpha_",
         "support_distance_quantiles_",
     )
-    _INT_ARRAYS = ("copy_from_", "free_columns_", "input_columns_", "expert_index_")
+    _INT_ARRAYS = ("free_columns_", "input_columns_", "expert_index_")
 
-    def _get_state(self):
+    def _describe(self) -> dict:
+        return {
+            "base map": self.base_,
+            "GP experts": int(self.centres_.shape[0]),
+            "pairs per expert": int(self.expert_index_.shape[1]),
+            "support radius": float(self.support_radius_),
+        }
+
+    def _state(self):
         state = {
-            "n_features_in_": self.n_features_in_,
-            "n_targets_": self.n_targets_,
-            "target_1d": self._target_1d,
             "base_": self.base_,
             "amplitude_": self.amplitude_,
             "noise_": self.noise_,
@@ -480,23 +448,14 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         }
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
         if self.base_estimator_ is not None:
-            base_state, base_arrays = self.base_estimator_._get_state()
-            state["base_estimator"] = {
-                "class": type(self.base_estimator_).__name__,
-                "params": self.base_estimator_.get_params(deep=False),
-                "state": base_state,
-            }
-            arrays.update({f"base__{k}": v for k, v in base_arrays.items()})
-        self._columns_state(state)
+            state["base_estimator"], base_arrays = nested_state(self.base_estimator_, "base__")
+            arrays.update(base_arrays)
         return state, arrays
 
-    def _set_state(self, state, arrays):
+    def _load_state(self, state, arrays):
         for name in self._ARRAYS:
             dtype = np.int64 if name in self._INT_ARRAYS else np.float64
             setattr(self, name, np.asarray(arrays[name], dtype=dtype))
-        self.n_features_in_ = int(state["n_features_in_"])
-        self.n_targets_ = int(state["n_targets_"])
-        self._target_1d = bool(state["target_1d"])
         self.base_ = str(state["base_"])
         check_choice(self.base_, "base_", _BASES[1:])
         self.amplitude_ = float(state["amplitude_"])
@@ -504,16 +463,9 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
         self.support_radius_ = float(state["support_radius_"])
         self.base_estimator_ = None
         if self.base_ in ("procrustes", "local_procrustes"):
-            saved = state["base_estimator"]
-            classes = {"Procrustes": Procrustes, "LocalProcrustes": LocalProcrustes}
-            if saved["class"] not in classes:
-                raise ValueError(f"unknown base estimator class {saved['class']!r}")
-            est = classes[saved["class"]](**saved["params"])
-            prefix = "base__"
-            est._set_state(
-                saved["state"],
-                {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)},
-            )
+            est = restore_nested(state["base_estimator"], arrays, "base__")
+            if not isinstance(est, (Procrustes, LocalProcrustes)):
+                raise ValueError(f"a base map cannot be a {type(est).__name__}")
             self.base_estimator_ = est
         n_experts, m = self.expert_index_.shape
         if (
@@ -523,35 +475,61 @@ class LocalGPMapping(SerializableMixin, RegressorMixin, BaseEstimator):
             or self.expert_index_.max(initial=0) >= self.train_inputs_.shape[0]
         ):
             raise ValueError("the stored arrays do not fit together")
-        self._restore_columns(state)
 
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.multi_output = True
-        tags.target_tags.required = True
-        return tags
+
+@register_mapping("gp", "a GP correction (local exact experts) of the identity or PA")
+def _make_gp(width, random_state, **params) -> LocalGPMapping:
+    return LocalGPMapping(**{"random_state": random_state, **params})
+
+
+def _gp_on(base: str):
+    def make(width, random_state, **params) -> LocalGPMapping:
+        return LocalGPMapping(**{"base": base, "random_state": random_state, **params})
+
+    return make
+
+
+for _name, _base, _what in (
+    ("gp_identity", "identity", "the identity (same widths)"),
+    ("gp_pa", "procrustes", "PA"),
+    ("gp_zero", "zero", "nothing (a GP of the target rows)"),
+    ("gp_lpa", "local_procrustes", "LPA"),
+):
+    register_mapping(_name, f"a GP correction of {_what}")(_gp_on(_base))
 
 
 def _solve_kernel(K: np.ndarray, Y: np.ndarray, noise: float, amplitude: float) -> np.ndarray:
-    """``(K + (noise + jitter) I)⁻¹ Y`` by Cholesky; the jitter grows 100x a try if needed.
+    """``(K + (noise + jitter) I)⁻¹ Y``, the jitter relative to the amplitude (the GP core's)."""
+    return solve_jittered(K, Y, noise, RELATIVE_JITTER * amplitude)
 
-    Duplicated training rows make ``K`` singular; with the noise at its lower
-    bound the first jitter may not be enough.
-    """
-    jitter = _JITTER * amplitude
-    for _ in range(4):
-        A = K.copy()
-        A[np.diag_indices_from(A)] += noise + jitter
-        try:
-            factor = linalg.cho_factor(A, lower=True, check_finite=False)
-        except linalg.LinAlgError:
-            jitter *= 100.0
-            continue
-        return linalg.cho_solve(factor, Y, check_finite=False)
-    raise linalg.LinAlgError(
-        "the GP kernel matrix is not positive definite even with jitter "
-        f"{jitter / 100.0:.3g}: are many training rows repeated?"
-    )
+
+def _check_kernel(kernel, d: int | None = None) -> tuple[float, np.ndarray, float]:
+    """``(amplitude, length_scales, noise)`` of a `kernel` parameter, checked."""
+    if not isinstance(kernel, dict) or set(kernel) != {"amplitude", "length_scales", "noise"}:
+        raise ValueError(
+            "kernel must be None or a dict with the keys 'amplitude', 'length_scales' and "
+            f"'noise'; got {kernel!r}."
+        )
+    amplitude, noise = float(kernel["amplitude"]), float(kernel["noise"])
+    scales = np.asarray(kernel["length_scales"], dtype=np.float64).ravel()
+    values = np.concatenate([[amplitude, noise], scales])
+    if not np.all(np.isfinite(values)) or np.any(values <= 0):
+        raise ValueError(f"kernel values must be finite and positive; got {kernel!r}.")
+    if d is not None and scales.size != d:
+        raise ValueError(
+            f"kernel has {scales.size} length scales; the GP reads {d} source columns."
+        )
+    return amplitude, scales, noise
+
+
+def kernel_of(gp: LocalGPMapping) -> dict:
+    """The fitted kernel of `gp` as a ``kernel=`` parameter (JSON values)."""
+    check_is_fitted(gp)
+    return {
+        "amplitude": float(gp.amplitude_),
+        "length_scales": [float(v) for v in gp.length_scales_],
+        "noise": float(gp.noise_),
+    }
 
 
 def _sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:

@@ -22,13 +22,17 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
-from scipy.optimize import minimize
 from sklearn.base import BaseEstimator, RegressorMixin, clone
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel
 from sklearn.utils.validation import check_is_fitted
 
-from .._gp import ard_negative_log_likelihood
+from .._gp import (
+    DYNAMICS_BOUNDS,
+    SKLEARN_ALPHA,
+    ard_negative_log_likelihood,
+    fit_ard_hyperparameters,
+    solve_jittered,
+)
 from .._validation import (
     as_2d_float,
     check_int,
@@ -52,17 +56,13 @@ def _weights(sample_weight, n: int) -> np.ndarray:
     return w
 
 
-_BOUNDS = {"amplitude": (1e-3, 1e3), "length": (1e-2, 1e3), "noise": (1e-8, 1.0)}
-"""Bounds of c, the length scales and σ² (scikit-learn's kernel bounds; optimised in log)."""
-_GPR_ALPHA = 1e-10
-"""The jitter scikit-learn's `GaussianProcessRegressor` adds to the diagonal (its ``alpha``)."""
 _PREDICT_ROWS = 256
 """Rows a prediction block: a (256, n_active) kernel block is 3 MB at n_active = 1500."""
 
 
 def _objective(theta: np.ndarray, X: np.ndarray, y: np.ndarray):
     # scikit-learn's -log marginal likelihood of c * RBF(l) + white (its alpha, its constant).
-    return ard_negative_log_likelihood(theta, X, y, jitter=_GPR_ALPHA, constant=True)
+    return ard_negative_log_likelihood(theta, X, y, jitter=SKLEARN_ALPHA, constant=True)
 
 
 def _fit_kernel(
@@ -70,33 +70,28 @@ def _fit_kernel(
 ) -> tuple[np.ndarray, int]:
     """Log-hyperparameters ``[log c, log l, log σ²]`` of one output by maximum likelihood.
 
-    L-BFGS-B from ``c = 1, l = 1, σ² = noise`` within the bounds of
-    :data:`_BOUNDS`, capped at `max_iter` iterations a start, plus
-    `n_restarts` starts drawn uniformly in the log bounds from
-    ``RandomState(seed)``: the protocol of scikit-learn's
-    `GaussianProcessRegressor` with this kernel. Returns the best start's
+    L-BFGS-B (the package's GP core, :func:`local_procrustes._gp.fit_ard_hyperparameters`)
+    from ``c = 1, l = 1, σ² = noise`` within :data:`~local_procrustes._gp.DYNAMICS_BOUNDS`,
+    plus `n_restarts` starts drawn uniformly in the log bounds from ``RandomState(seed)``:
+    the protocol of scikit-learn's `GaussianProcessRegressor` with this kernel. A start
+    that ends on `max_iter` rather than the optimiser's tolerance warns
+    (:class:`~local_procrustes._gp.GPConvergenceWarning`). Returns the best start's
     parameters and the most iterations a start took.
     """
     d = X.shape[1]
-    bounds = np.log([_BOUNDS["amplitude"]] + [_BOUNDS["length"]] * d + [_BOUNDS["noise"]])
-    starts = [np.log(np.r_[1.0, np.ones(d), noise])]
-    rng = np.random.RandomState(seed)
-    starts += [rng.uniform(bounds[:, 0], bounds[:, 1]) for _ in range(n_restarts)]
-    best, best_value, most = None, np.inf, 0
-    for start in starts:
-        res = minimize(
-            _objective,
-            start,
-            args=(X, y),
-            jac=True,
-            method="L-BFGS-B",
-            bounds=bounds,
-            options={"maxiter": max_iter},
-        )
-        most = max(most, int(res.nit))
-        if best is None or res.fun < best_value:
-            best, best_value = res.x, float(res.fun)
-    return best, most
+    fit = fit_ard_hyperparameters(
+        X,
+        y,
+        np.log(np.r_[1.0, np.ones(d), noise]),
+        DYNAMICS_BOUNDS,
+        jitter=SKLEARN_ALPHA,
+        constant=True,
+        max_iter=max_iter,
+        n_restarts=n_restarts,
+        seed=seed,
+        who="SubsetGP",
+    )
+    return fit.theta, fit.n_iter
 
 
 def _ard_kernel(theta: np.ndarray, A: np.ndarray, B: np.ndarray | None = None) -> np.ndarray:
@@ -160,15 +155,18 @@ class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
 
     Parameters
     ----------
-    n_optimise : int, default=300
+    n_optimise : int, default=200
         Rows on which the hyperparameters are optimised.
-    n_active : int, default=2000
+    n_active : int, default=1500
         Rows the posterior conditions on (cost ``O(n_active^3)`` per output).
     n_restarts : int, default=0
         Extra random starts of the optimiser.
-    max_iter : int, default=60
-        Iterations of the L-BFGS-B optimiser per start (the likelihood of a
-        few hundred rows flattens early; 60 costs a fraction of a second).
+    max_iter : int, default=1000
+        Cap on the L-BFGS-B iterations a start. The search stops on the
+        optimiser's tolerance (relative decrease 2.2e-9, projected gradient
+        1e-5), well before the cap on the dynamics study's rows; a start that
+        reaches it warns (:class:`~local_procrustes._gp.GPConvergenceWarning`),
+        because a cap-stopped optimum moves with rounding.
     noise : float, default=1e-2
         Initial noise variance (standardised units), optimised in ``[1e-8, 1]``.
     random_state : int, RandomState or None
@@ -196,7 +194,7 @@ class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
         n_optimise: int = 200,
         n_active: int = 1500,
         n_restarts: int = 0,
-        max_iter: int = 60,
+        max_iter: int = 1000,
         noise: float = 1e-2,
         random_state=None,
     ):
@@ -256,13 +254,13 @@ class SubsetGP(_MultiOutput, RegressorMixin, BaseEstimator):
             self.kernel_theta_[j] = theta[:-1]
             noise = float(np.exp(theta[-1]))
             K = _ard_kernel(theta[:-1], Xs[active])
-            K[np.diag_indices_from(K)] += noise / w[active] + _GPR_ALPHA
-            alphas.append(cho_solve(cho_factor(K, lower=True, overwrite_a=True), Ys[active, j]))
+            alphas.append(solve_jittered(K, Ys[active, j], noise / w[active], SKLEARN_ALPHA))
             # For inspection only (fit and predict use kernel_theta_): the same kernel as
             # scikit-learn objects.
             self.kernels_.append(
                 (
-                    ConstantKernel(1.0, _BOUNDS["amplitude"]) * RBF(np.ones(d), _BOUNDS["length"])
+                    ConstantKernel(1.0, DYNAMICS_BOUNDS.amplitude)
+                    * RBF(np.ones(d), DYNAMICS_BOUNDS.length)
                 ).clone_with_theta(theta[:-1])
             )
             self.noise_.append(noise)

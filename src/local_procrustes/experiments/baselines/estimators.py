@@ -23,9 +23,8 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ..._validation import check_choice, check_int, check_real
-from ...local import LocalProcrustes
+from ...mappings import make_mapping as _registered
 from ...models.adapters import make_gp
-from ...procrustes import Procrustes
 from ...transfer import make_learner as _transfer_learner
 
 MAPPINGS = ("pa", "lpa", "lpa_paper", "gmr", "gp", "krr", "knn", "mlp")
@@ -93,10 +92,10 @@ def make_mapping(
     """
     check_choice(name, "name", MAPPINGS)
     if name == "pa":
-        return Procrustes()
+        return _registered("pa")
     if name in ("lpa", "lpa_paper"):
         error = "rmse" if name == "lpa" else "paper"
-        return LocalProcrustes(cluster_error=error, random_state=random_state, **lpa_options)
+        return _registered("lpa", cluster_error=error, random_state=random_state, **lpa_options)
     if name == "gmr":
         return GMRRegressor(random_state=random_state)
     if name == "gp":

@@ -1,0 +1,64 @@
+"""``lpa suggest``: which candidate rows to measure on the target next."""
+
+from __future__ import annotations
+
+import argparse
+
+from ._common import COLUMNS_HELP, INPUT_ERRORS, fail, load_mapping, positive_int, read_source_rows
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Add ``suggest`` to the sub-commands `sub`."""
+    sg = sub.add_parser(
+        "suggest",
+        help="which candidate rows to measure on the target next",
+        description="Print the 0-based indices of the N rows of CANDIDATES (source rows that "
+        "could be paired) most worth measuring on the target next.",
+    )
+    sg.add_argument("model")
+    sg.add_argument("candidates", help="candidate source rows (CSV with header, or .npy)")
+    sg.add_argument("-n", type=positive_int, required=True, help="number of rows to suggest")
+    sg.add_argument(
+        "--columns", metavar="COLS", help=f"source columns of CANDIDATES ({COLUMNS_HELP})"
+    )
+    sg.add_argument("-o", "--output", help="write index and rows to this CSV instead")
+    return sg
+
+
+def _model(path: str):
+    """A saved mapping, or a target model of ``lpa learn`` (its GP's variance guides the pick)."""
+    return load_mapping(path)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print (or write with their rows) the indices of the rows to pair next."""
+    import numpy as np
+
+    from ..io import write_table
+
+    try:
+        est = _model(args.model)
+        if hasattr(est, "input_names"):  # a model of lpa learn: candidates by its input names
+            names = args.columns or (",".join(est.input_names) if est.input_names else None)
+            from ..io import read_table
+            from ._common import columns_arg
+
+            X = read_table(args.candidates, columns_arg(names))[0]
+        else:
+            X = read_source_rows(est, args.candidates, args.columns)
+        # Every mapping: the GP's variance (LocalGPMapping, AutoMapping's GP), PA's
+        # D-optimal design, LPA's own rule; TypeError (exit 2) for a model without one.
+        if not hasattr(est, "suggest"):
+            raise ValueError(f"{args.model} holds a {type(est).__name__}; suggest needs LPA")
+        idx = est.suggest(args.n, X)
+        if args.output is not None:
+            names = getattr(est, "source_columns_", None) or getattr(est, "input_names", None)
+            names = names or [f"c{j}" for j in range(X.shape[1])]
+            write_table(args.output, np.column_stack([idx, X[idx]]), ["index", *names])
+    except INPUT_ERRORS as err:
+        return fail("suggest", err)
+    if args.output is None:
+        print("\n".join(str(int(i)) for i in idx))
+    else:
+        print(f"{len(idx)} suggested rows (0-based indices of {args.candidates}) in {args.output}")
+    return 0
