@@ -58,7 +58,7 @@ def _measure(pair, n, method, data, seed, big=None):
         predict_s = time.perf_counter() - start
         err = np.linalg.norm(pred - Zt_test[:, nj:], axis=1)
     else:
-        est = realarms._mapping(method, seed)
+        est = realarms._mapping(method, seed, PAIRS[pair][0])
         est.fit(Zs, Zt)
         fit_s = time.perf_counter() - start
         start = time.perf_counter()
@@ -118,8 +118,11 @@ def run(pairs, sizes, methods, n_test, out: Path, seed: int = 0) -> None:
                     continue
                 if method == "target_lwpr" and n > cfg.max_lwpr_pairs:
                     continue
-                if method == "gp_identity" and kind != "joints":
-                    continue
+                if (
+                    method in ("gp_identity", "chain", "chain_gp", "auto_chain")
+                    and kind != "joints"
+                ):
+                    continue  # the identity and the chain need the same commands on both arms
                 row = _measure(
                     pair,
                     n,

@@ -35,6 +35,7 @@ XS, XT = arm(0.3, 0.25), arm(0.6, 0.2)
 def _factories():
     """Class name -> (unfitted estimator, X, Y) for every class :func:`load` knows."""
     from local_procrustes.mappings.auto import AutoMapping
+    from local_procrustes.mappings.chain import ChainMapping
     from local_procrustes.mappings.gp import LocalGPMapping
 
     return {
@@ -43,6 +44,7 @@ def _factories():
         "LWPR": (LWPR(random_state=0), Q, XS[:, 2:]),
         "LocalGPMapping": (LocalGPMapping(random_state=0), XS, XT),
         "AutoMapping": (AutoMapping(random_state=0), XS, XT),
+        "ChainMapping": (ChainMapping("ur5", random_state=0), *_ur_pairs()),
     }
 
 

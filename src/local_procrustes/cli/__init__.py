@@ -24,6 +24,7 @@ import argparse
 
 from . import (
     demo,
+    export_urdf,
     fit,
     inspect,
     pair,
@@ -40,6 +41,7 @@ COMMANDS = (
     suggest,
     inspect,
     pair,
+    export_urdf,
 )
 """The command modules, in the order of ``lpa --help``."""
 

@@ -22,10 +22,13 @@ Methods: ``pa``, ``lpa`` (the paper's, defaults), ``lpa_cv`` (LPA with ``n_min``
 chosen by a held-out split), ``gp_identity`` / ``gp_pa`` / ``gp_zero`` /
 ``gp_lpa`` (:class:`~local_procrustes.mappings.LocalGPMapping` with that base),
 ``auto`` (:class:`~local_procrustes.mappings.AutoMapping`, the library's
-default) and two no-transfer models of the target's forward kinematics learned
-from the target rows of the N pairs only: ``target_gp`` (the same local GP on
-``q -> x``) and ``target_lwpr`` (LWPR, the paper's setting). Rows hold errors
-only; the fit and predict times are measured by ``bench/bench_realarms.py``.
+default), ``chain`` / ``chain_gp`` (:class:`~local_procrustes.mappings.ChainMapping`:
+the source's description calibrated on the pairs, without / with a GP correction
+of its residuals; same-command pairs only) and two no-transfer models of the
+target's forward kinematics learned from the target rows of the N pairs only:
+``target_gp`` (the same local GP on ``q -> x``) and ``target_lwpr`` (LWPR, the
+paper's setting). Rows hold errors only; the fit and predict times are
+measured by ``bench/bench_realarms.py``.
 """
 
 from __future__ import annotations
@@ -57,7 +60,11 @@ METHODS = (
     "auto",
     "target_gp",
     "target_lwpr",
+    "chain",
+    "chain_gp",
+    "auto_chain",
 )
+_CHAIN_BASED = ("chain", "chain_gp", "auto_chain")
 _TARGET_ONLY = ("target_gp", "target_lwpr")
 _LPA_BASED = ("lpa", "lpa_cv", "gp_lpa")
 
@@ -103,7 +110,7 @@ SCALES = {
         sizes=(30, 60),
         pairs=(("ur5", "ur10", "joints"), ("panda", "ur5", "workspace")),
         n_test=200,
-        methods=("pa", "lpa", "gp_identity", "auto", "target_gp", "target_lwpr"),
+        methods=("pa", "lpa", "gp_identity", "auto", "target_gp", "target_lwpr", "chain"),
     ),
 }
 
@@ -173,8 +180,14 @@ def make_pairs(
     raise ValueError(f"kind must be 'joints' or 'workspace'; got {kind!r}")
 
 
-def _mapping(method: str, seed: int):
-    """A registered mapping, or ``lpa_cv``: LPA with its ``n_min`` chosen by held-out folds."""
+def _mapping(method: str, seed: int, source: str | None = None):
+    """A registered mapping; ``lpa_cv``: LPA with its ``n_min`` chosen by held-out folds;
+    ``auto_chain``: the default given the source's description (``lpa fit --source-robot``),
+    which adds the calibrated chain to its candidates; the chain-based ones read `source`."""
+    if method == "auto_chain":
+        return make_mapping("auto", source_chain=source, random_state=seed)
+    if method in _CHAIN_BASED:
+        return make_mapping(method, source_chain=source, random_state=seed)
     if method == "lpa_cv":
         lpas = ("lpa", "lpa_nmin4", "lpa_nmin10")
         return make_mapping("auto", candidates=lpas, random_state=seed)
@@ -222,6 +235,8 @@ def run(config: Config, seed: int) -> list[dict]:
                     continue
                 if method == "target_lwpr" and n > config.max_lwpr_pairs:
                     continue
+                if method in _CHAIN_BASED and kind != "joints":
+                    continue  # the calibrated chain needs the same commands on both arms
                 if method == "gp_identity" and Zs.shape[1] != Zt.shape[1]:
                     continue  # the identity needs rows of one width
                 picked = ""
@@ -234,7 +249,7 @@ def run(config: Config, seed: int) -> list[dict]:
                     pred = np.asarray(model.predict(Zt_test[:, :nj]))
                     err = np.linalg.norm(pred - Zt_test[:, nj:], axis=1)
                 else:
-                    est = _mapping(method, seeds[2])
+                    est = _mapping(method, seeds[2], source)
                     est.fit(Zs, Zt)
                     err = _errors(kind, tgt, np.asarray(est.predict(Zs_test)), Zt_test)
                     picked = getattr(est, "best_", "")
@@ -265,6 +280,9 @@ _LABELS = {
     "auto": "auto (default)",
     "target_gp": "target-only GP",
     "target_lwpr": "target-only LWPR",
+    "chain": "calibrated source chain",
+    "chain_gp": "calibrated chain + GP",
+    "auto_chain": "auto given the source's chain",
 }
 _STYLES = {
     "pa": {"color": "k"},
@@ -277,6 +295,8 @@ _STYLES = {
     "auto": {"color": "tab:red", "lw": 2.5},
     "target_gp": {"color": "tab:green", "ls": ":"},
     "target_lwpr": {"color": "tab:gray", "ls": ":"},
+    "chain": {"color": "tab:purple", "lw": 2},
+    "chain_gp": {"color": "tab:purple", "ls": "--"},
 }
 
 

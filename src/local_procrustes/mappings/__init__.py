@@ -18,14 +18,20 @@ from .._mapping import (
     mapping_summary,
 )
 from .auto import DEFAULT_CANDIDATES, AutoMapping
+from .chain import ChainMapping
 from .gp import GPSupport, LocalGPMapping, fit_hyperparameters
+from .urdf_export import ChainNames, chain_joint_names, export_urdf
 
 __all__ = [
     "DEFAULT_CANDIDATES",
     "AutoMapping",
+    "ChainMapping",
+    "ChainNames",
     "GPSupport",
     "LocalGPMapping",
     "MappingEstimator",
+    "chain_joint_names",
+    "export_urdf",
     "fit_hyperparameters",
     "identical_columns",
     "make_mapping",

@@ -47,6 +47,7 @@ from .._mapping import (
     restore_nested,
 )
 from .._validation import as_generator, check_int
+from . import chain as _chain  # noqa: F401  (registers the chain candidates)
 from .gp import LocalGPMapping, kernel_of
 
 __all__ = ["CHAIN_CANDIDATES", "DEFAULT_CANDIDATES", "AutoMapping"]

@@ -10,19 +10,25 @@ working postures from :func:`home_posture`.
 :func:`from_urdf` reads a chain from a URDF file (optional extra ``urdf``);
 :func:`load_description` reads a named real arm from example-robot-data's URDFs
 (extra ``descriptions``), :func:`available_descriptions` lists them.
+:func:`calibrate_chain` fits a chain's product-of-exponentials parameters to
+measured poses (:class:`ProductOfExponentials`, :class:`Calibration`).
 """
 
 from .arms import arm_3dof, home_posture, panda, planar_2link, puma560, ur5, ur10
+from .calibration import Calibration, ProductOfExponentials, calibrate_chain
 from .chain import KinematicChain
 from .descriptions import available_descriptions, load_description
 from .ik import IKResult, solve_ik
 from .urdf import from_urdf
 
 __all__ = [
+    "Calibration",
     "IKResult",
     "KinematicChain",
+    "ProductOfExponentials",
     "arm_3dof",
     "available_descriptions",
+    "calibrate_chain",
     "from_urdf",
     "home_posture",
     "load_description",

@@ -22,7 +22,7 @@ import numpy as np
 from .chain import KinematicChain
 from .urdf import from_urdf
 
-__all__ = ["available_descriptions", "description_path", "load_description"]
+__all__ = ["available_descriptions", "description_path", "description_urdf", "load_description"]
 
 _DIST = "example-robot-data"
 _SUBDIR = Path("cmeel.prefix") / "share" / "example-robot-data" / "robots"
@@ -115,6 +115,30 @@ def available_descriptions() -> dict[str, str]:
     return {name: entry.summary for name, entry in _TABLE.items()}
 
 
+def description_urdf(name: str) -> tuple[str, str, str]:
+    """``(URDF path, base link, tip link)`` of the description `name` (as :func:`load_description`).
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (the message lists the known ones).
+    ImportError
+        If example-robot-data (extra ``descriptions``) lacks the file.
+    """
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a string; got {type(name).__name__}.")
+    key = _ALIASES.get(name.lower(), name.lower())
+    if key not in _TABLE:
+        raise ValueError(
+            f"unknown robot description {name!r}; available: {', '.join(sorted(_TABLE))}."
+        )
+    entry = _TABLE[key]
+    path = description_path() / entry.urdf
+    if not path.is_file():
+        raise ImportError(f"{path} is missing from example-robot-data; {_MISSING}")
+    return os.fspath(path), entry.base_link, entry.tip_link
+
+
 def load_description(
     name: str,
     *,
@@ -162,21 +186,11 @@ def load_description(
     >>> ur5.n_joints  # doctest: +SKIP
     6
     """
-    if not isinstance(name, str):
-        raise TypeError(f"name must be a string; got {type(name).__name__}.")
-    key = _ALIASES.get(name.lower(), name.lower())
-    if key not in _TABLE:
-        raise ValueError(
-            f"unknown robot description {name!r}; available: {', '.join(sorted(_TABLE))}."
-        )
-    entry = _TABLE[key]
-    path = description_path() / entry.urdf
-    if not path.is_file():
-        raise ImportError(f"{path} is missing from example-robot-data; {_MISSING}")
+    path, default_base, default_tip = description_urdf(name)
     chain = from_urdf(
-        os.fspath(path),
-        entry.base_link if base_link is None else base_link,
-        entry.tip_link if tip_link is None else tip_link,
+        path,
+        default_base if base_link is None else base_link,
+        default_tip if tip_link is None else tip_link,
         tool=tool,
         out_of_limits=out_of_limits,
     )
