@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/lpa reproduce twolink linksweep threedof trajectory realarms dynamics --scale quick --jobs 2 --out results
+	$(BIN)/lpa reproduce learn twolink linksweep threedof trajectory --scale quick --jobs 2 --out results
 	@echo "Reproduction report: results/report.md (one folder per experiment in results/)"
 
 test: $(STAMP)

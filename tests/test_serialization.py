@@ -37,6 +37,7 @@ def _factories():
     from local_procrustes.mappings.auto import AutoMapping
     from local_procrustes.mappings.chain import ChainMapping
     from local_procrustes.mappings.gp import LocalGPMapping
+    from local_procrustes.models.target import TargetModel
 
     return {
         "Procrustes": (Procrustes(), XS, XT),
@@ -45,6 +46,7 @@ def _factories():
         "LocalGPMapping": (LocalGPMapping(random_state=0), XS, XT),
         "AutoMapping": (AutoMapping(random_state=0), XS, XT),
         "ChainMapping": (ChainMapping("ur5", random_state=0), *_ur_pairs()),
+        "TargetModel": (TargetModel(random_state=0), Q, XT[:, 2:]),
     }
 
 

@@ -27,7 +27,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def _model(path: str):
     """A saved mapping, or a target model of ``lpa learn`` (its GP's variance guides the pick)."""
-    return load_mapping(path)
+    from ..io import load
+    from ..models import TargetModel
+
+    est = load(path)
+    return est if isinstance(est, TargetModel) else load_mapping(path)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,6 +41,8 @@ def run(args: argparse.Namespace) -> int:
     from ..io import write_table
 
     try:
+        from ..mappings.selection import suggest
+
         est = _model(args.model)
         if hasattr(est, "input_names"):  # a model of lpa learn: candidates by its input names
             names = args.columns or (",".join(est.input_names) if est.input_names else None)
@@ -48,9 +54,7 @@ def run(args: argparse.Namespace) -> int:
             X = read_source_rows(est, args.candidates, args.columns)
         # Every mapping: the GP's variance (LocalGPMapping, AutoMapping's GP), PA's
         # D-optimal design, LPA's own rule; TypeError (exit 2) for a model without one.
-        if not hasattr(est, "suggest"):
-            raise ValueError(f"{args.model} holds a {type(est).__name__}; suggest needs LPA")
-        idx = est.suggest(args.n, X)
+        idx = suggest(est, X, args.n)
         if args.output is not None:
             names = getattr(est, "source_columns_", None) or getattr(est, "input_names", None)
             names = names or [f"c{j}" for j in range(X.shape[1])]

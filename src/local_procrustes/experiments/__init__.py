@@ -25,6 +25,7 @@ from types import ModuleType
 from typing import Any
 
 REGISTRY: dict[str, str] = {
+    "learn": "local_procrustes.experiments.learn",
     "twolink": "local_procrustes.experiments.twolink",
     "linksweep": "local_procrustes.experiments.linksweep",
     "threedof": "local_procrustes.experiments.threedof",

@@ -1,0 +1,225 @@
+"""Active selection of pairs: how many pairs reach the error of 200 random ones (issue 24).
+
+For each pair of arms (UR5 -> UR10, Panda -> xArm7, Panda -> UR5, as in
+``bench_realarms``) a candidate pool of ``--pool`` source rows (with their true
+target rows, known in simulation) and ``--n-test`` held-out rows are drawn. The
+mapping is :class:`~local_procrustes.mappings.LocalGPMapping` with the base the
+default (``AutoMapping``) picks for that pair at N = 200 (BENCHMARKS.md, "Real arms":
+identity, zero, procrustes), or ``--mapping auto`` for the default itself.
+
+* random: the mapping fitted on the first N rows of ``--repeats`` random orders of
+  the pool, N in ``--random-sizes``; the reference is the mean RMSE at N = 200;
+* active: ``--start`` random rows, then batches of ``--batch`` rows picked by
+  :func:`local_procrustes.mappings.selection.suggest` from the rest of the pool,
+  the mapping refitted after each batch, up to 200 rows, for each of the
+  ``--repeats`` random starts.
+
+The goal: active selection reaches the reference RMSE with <= 50 % of the pairs
+(100). One JSON line per fitted mapping goes to ``--out``; ``--table`` prints the
+Markdown of BENCHMARKS.md from it.
+
+    .venv/bin/python bench/bench_active.py                    # the three pairs (~15 min)
+    .venv/bin/python bench/bench_active.py --bound            # the design bound (~3 min)
+    .venv/bin/python bench/bench_active.py --table
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from local_procrustes._threads import limit_threads
+from local_procrustes.experiments import realarms
+from local_procrustes.mappings import AutoMapping, LocalGPMapping
+from local_procrustes.mappings.selection import suggest
+
+PAIRS = {
+    "ur5_ur10": ("ur5", "ur10", "joints", "identity"),
+    "panda_xarm7": ("panda", "xarm7", "joints", "zero"),
+    "panda_ur5": ("panda", "ur5", "workspace", "procrustes"),
+}
+REFERENCE_N = 200
+
+
+def _mapping(name: str, base: str, seed: int):
+    if name == "auto":
+        return AutoMapping(random_state=seed)
+    return LocalGPMapping(base=base, random_state=seed)
+
+
+def _score(est, data, kind, tgt) -> float:
+    Ts, Tt = data
+    err = realarms._errors(kind, tgt, np.asarray(est.predict(Ts)), Tt)
+    return float(np.sqrt(np.mean(err**2)))
+
+
+def _record(ctx: dict, strategy: str, repeat: int, idx: np.ndarray, seconds: float):
+    """Fit the mapping on the pool rows `idx`, score it, append one JSON line."""
+    args, base = ctx["args"], ctx["base"]
+    est = _mapping(args.mapping, base, repeat).fit(ctx["Ps"][idx], ctx["Pt"][idx])
+    row = {
+        "pair": ctx["pair"],
+        "mapping": args.mapping if args.mapping == "auto" else f"gp_{base}",
+        "strategy": strategy,
+        "repeat": repeat,
+        "n": len(idx),
+        "rmse_mm": 1000 * _score(est, ctx["test"], ctx["kind"], ctx["tgt"]),
+        "select_s": seconds,
+        "pool": args.pool,
+        "n_test": args.n_test,
+    }
+    with args.out.open("a") as fh:
+        fh.write(json.dumps(row) + "\n")
+    print(
+        f"{row['pair']:12s} {strategy:6s} repeat {repeat} N={row['n']:4d} "
+        f"rmse {row['rmse_mm']:9.4f} mm select {seconds:.2f} s",
+        flush=True,
+    )
+    return est
+
+
+def run(pairs, args) -> None:
+    for p, pair in enumerate(pairs):
+        source, target, kind, base = PAIRS[pair]
+        Ps, Pt, tgt = realarms.make_pairs(source, target, kind, args.pool, 1000 + p)
+        test = realarms.make_pairs(source, target, kind, args.n_test, 2000 + p)[:2]
+        ctx = {"args": args, "base": base, "pair": pair, "kind": kind, "tgt": tgt}
+        ctx.update(Ps=Ps, Pt=Pt, test=test)
+        for repeat in range(args.repeats):
+            order = np.random.default_rng(repeat).permutation(args.pool)
+            for n in args.random_sizes:
+                _record(ctx, "random", repeat, order[:n], 0.0)
+            idx = list(order[: args.start])
+            seconds = 0.0
+            while True:
+                est = _record(ctx, "active", repeat, np.array(idx), seconds)
+                if len(idx) >= REFERENCE_N:
+                    break
+                rest = np.setdiff1d(np.arange(args.pool), idx)
+                start = time.perf_counter()
+                picks = suggest(est, Ps[rest], min(args.batch, REFERENCE_N - len(idx)))
+                seconds = time.perf_counter() - start
+                idx += [int(i) for i in rest[picks]]
+
+
+def design_bound(pairs, args) -> None:
+    """What a variance-based design could save if the GP knew its kernel from the start.
+
+    The kernel of a GP fitted on 1 000 random pairs stands for the true one; over a pool
+    of 2 000 rows, the mean posterior variance (in units of the kernel's amplitude) after
+    N random rows (mean of 3 draws) is compared with that after the first N picks of the
+    greedy integrated variance reduction from no data. Where the picks need as many rows
+    as random ones for the same variance, no selection by this GP's variance can do better.
+    """
+    from scipy import linalg
+
+    from local_procrustes.mappings import selection
+
+    for p, pair in enumerate(pairs):
+        source, target, kind, base = PAIRS[pair]
+        Ps = realarms.make_pairs(source, target, kind, 3000, 3000 + p)
+        gp = LocalGPMapping(base=base, random_state=0).fit(Ps[0][:1000], Ps[1][:1000])
+        Z = selection._gp_inputs(gp, Ps[0][1000:])
+        a, noise = gp.amplitude_, gp.noise_ + 1e-10 * gp.amplitude_
+        K = selection._kernel(a, Z, Z)
+
+        def mean_variance(idx, K=K, a=a, noise=noise):
+            L = selection._cholesky(K[np.ix_(idx, idx)], noise)
+            V = linalg.solve_triangular(L, K[idx], lower=True)
+            return float(np.mean(np.diag(K) - np.sum(V * V, axis=0))) / a
+
+        rng = np.random.default_rng(0)
+        picks = selection._greedy_variance_reduction(K, noise, REFERENCE_N)
+        for n in (50, 100, 150, REFERENCE_N):
+            row = {
+                "pair": pair,
+                "bound": True,
+                "n": n,
+                "random_variance": float(
+                    np.mean([mean_variance(rng.permutation(len(Z))[:n]) for _ in range(3)])
+                ),
+                "greedy_variance": mean_variance(picks[:n]),
+            }
+            with args.out.open("a") as fh:
+                fh.write(json.dumps(row) + "\n")
+            print(json.dumps(row), flush=True)
+
+
+def table(path: Path) -> str:
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    bounds = [r for r in rows if r.get("bound")]
+    rows = [r for r in rows if not r.get("bound")]
+    latest = {(r["pair"], r["mapping"], r["strategy"], r["repeat"], r["n"]): r for r in rows}
+    out = [
+        "| pair (mapping) | random RMSE at N = 100 / 200 (mm) | active RMSE at N = 60 / 100 / "
+        "140 / 200 (mm) | pairs active needs for random-200's RMSE | share |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for pair, mapping in dict.fromkeys((k[0], k[1]) for k in latest):
+
+        def mean(strategy, n, pair=pair, mapping=mapping):
+            vals = [
+                r["rmse_mm"]
+                for k, r in latest.items()
+                if k[:3] == (pair, mapping, strategy) and k[4] == n
+            ]
+            return float(np.mean(vals)) if vals else float("nan")
+
+        reference = mean("random", REFERENCE_N)
+        sizes = sorted({k[4] for k in latest if k[:3] == (pair, mapping, "active")})
+        needed = next((n for n in sizes if mean("active", n) <= reference), None)
+        share = "" if needed is None else f"{needed / REFERENCE_N:.0%}"
+        cells = " / ".join(f"{mean('active', n):.3g}" for n in (60, 100, 140, 200))
+        out.append(
+            f"| {pair.replace('_', ' -> ')} ({mapping}) | {mean('random', 100):.3g} / "
+            f"{reference:.3g} | {cells} | {needed if needed else '> 200'} | {share or '-'} |"
+        )
+    if bounds:
+        out += [
+            "",
+            "| pair | mean posterior variance / amplitude, random vs greedy: "
+            + " | ".join(f"N = {n}" for n in (50, 100, 150, REFERENCE_N))
+            + " |",
+            "|---|" + "---:|" * 4,
+        ]
+        for pair in dict.fromkeys(r["pair"] for r in bounds):
+            last = {r["n"]: r for r in bounds if r["pair"] == pair}
+            cells = [
+                f"{last[n]['random_variance']:.3g} vs {last[n]['greedy_variance']:.3g}"
+                for n in (50, 100, 150, REFERENCE_N)
+                if n in last
+            ]
+            out.append(f"| {pair.replace('_', ' -> ')} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--pairs", nargs="+", default=list(PAIRS), choices=list(PAIRS))
+    parser.add_argument("--mapping", choices=["gp", "auto"], default="gp")
+    parser.add_argument("--pool", type=int, default=5000)
+    parser.add_argument("--n-test", type=int, default=2000)
+    parser.add_argument("--start", type=int, default=20)
+    parser.add_argument("--batch", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--random-sizes", nargs="+", type=int, default=[100, REFERENCE_N])
+    parser.add_argument("--out", type=Path, default=Path("results/bench_active.jsonl"))
+    parser.add_argument("--table", action="store_true", help="print the table and exit")
+    parser.add_argument(
+        "--bound", action="store_true", help="only the design bound (the GP's kernel known)"
+    )
+    args = parser.parse_args()
+    if args.table:
+        print(table(args.out))
+        return
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with limit_threads(1):
+        (design_bound if args.bound else run)(args.pairs, args)
+
+
+if __name__ == "__main__":
+    main()
