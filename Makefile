@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,dask,urdf,baselines,oracle,descriptions,correspondence]'
+	$(BIN)/python -m pip install --quiet -e '.[test,dask,urdf,baselines,oracle,descriptions,correspondence,ros]'
 	touch $(STAMP)
 
 run: $(STAMP)

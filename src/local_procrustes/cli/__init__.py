@@ -32,6 +32,7 @@ from . import (
     predict,
     reproduce,
     suggest,
+    table,
     transfer,
 )
 
@@ -44,6 +45,7 @@ COMMANDS = (
     transfer,
     suggest,
     inspect,
+    table,
     pair,
     export_urdf,
 )

@@ -41,6 +41,16 @@ def _report(label: str, methods, Zs, Zt, Zs_test, Zt_test, n_joints: int) -> Non
 
 def run(args: argparse.Namespace) -> int:
     """The mapping RMSE of PA, LPA (the paper's) and the default on transferred points."""
+    if args.bags:
+        from ..logs import write_demo_bags
+        from ._common import INPUT_ERRORS, fail
+
+        try:
+            paths = write_demo_bags(args.bags, overwrite=True)
+        except INPUT_ERRORS as err:
+            return fail("demo", err)
+        print("wrote " + ", ".join(str(p) for p in paths.values()))
+        return 0
     import numpy as np
 
     from ..datasets import paired_samples

@@ -7,13 +7,13 @@ import argparse
 from ._common import (
     COLUMNS_HELP,
     INPUT_ERRORS,
-    columns_arg,
     fail,
     non_negative_int,
     number,
     positive_int,
     warn,
 )
+from ._logs import add_log_arguments, read_rows
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -70,6 +70,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "by lpa pair; optional source_position,target_position: fractional rows, read by "
         "a local polynomial between the table's rows) instead of pairing the rows by position",
     )
+    add_log_arguments(fit)
     return fit
 
 
@@ -147,11 +148,9 @@ def run(args: argparse.Namespace) -> int:
     """Fit the mapping on the paired rows, save it, print its training error."""
     import numpy as np
 
-    from ..io import read_table
-
     try:
-        Xs, source_names = read_table(args.source, columns_arg(args.source_columns))
-        Xt, target_names = read_table(args.target, columns_arg(args.target_columns))
+        Xs, source_names = read_rows(args, args.source, args.source_columns)
+        Xt, target_names = read_rows(args, args.target, args.target_columns)
         Xs, Xt = _paired_rows(args, Xs, Xt)
         est = _mapping(args)
         est.fit(Xs, Xt, source_columns=source_names, target_columns=target_names)

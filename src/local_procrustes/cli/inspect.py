@@ -105,8 +105,15 @@ def _model_lines(est) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     """Print a summary of the model saved at ``args.model``."""
     from ..io import load
+    from ..logs import format_summary, is_log, summary
     from ..mappings import MappingEstimator
 
+    if is_log(args.model):  # a robot's log: topics, rates, joints, TF frames; LeRobot episodes
+        try:
+            print(format_summary(summary(args.model)))
+        except INPUT_ERRORS as err:
+            return fail("inspect", err)
+        return 0
     try:
         est = load(args.model)
         lines = [f"{args.model}: {type(est).__name__}"]

@@ -14,6 +14,7 @@ from ._common import (
     unit_float,
     warn,
 )
+from ._logs import add_log_arguments, read_rows
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -82,6 +83,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         default=1,
         help="unpaired: threads of the nearest-neighbour queries (the pairs do not depend on it)",
     )
+    add_log_arguments(pair)
     return pair
 
 
@@ -148,11 +150,11 @@ def _find(args: argparse.Namespace, Xs, s_names, Xt, t_names):
 
 def run(args: argparse.Namespace) -> int:
     """Find the pairs, write source_row,target_row,confidence (and positions) to the output."""
-    from ..io import read_table, write_table
+    from ..io import write_table
 
     try:
-        Xs, s_names = read_table(args.source, columns_arg(args.source_columns))
-        Xt, t_names = read_table(args.target, columns_arg(args.target_columns))
+        Xs, s_names = read_rows(args, args.source, args.source_columns)
+        Xt, t_names = read_rows(args, args.target, args.target_columns)
         found = _find(args, Xs, s_names, Xt, t_names)
         write_table(args.output, found.as_table(), found.table_columns)
     except (*INPUT_ERRORS, ImportError) as err:  # ImportError: an optional extra is missing

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ._common import COLUMNS_HELP, INPUT_ERRORS, fail, load_mapping, positive_int, read_source_rows
+from ._logs import add_log_arguments, is_recording, read_rows, source_rows_table
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -22,6 +23,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "--columns", metavar="COLS", help=f"source columns of CANDIDATES ({COLUMNS_HELP})"
     )
     sg.add_argument("-o", "--output", help="write index and rows to this CSV instead")
+    add_log_arguments(sg)
     return sg
 
 
@@ -46,10 +48,9 @@ def run(args: argparse.Namespace) -> int:
         est = _model(args.model)
         if hasattr(est, "input_names"):  # a model of lpa learn: candidates by its input names
             names = args.columns or (",".join(est.input_names) if est.input_names else None)
-            from ..io import read_table
-            from ._common import columns_arg
-
-            X = read_table(args.candidates, columns_arg(names))[0]
+            X = read_rows(args, args.candidates, names)[0]
+        elif is_recording(args.candidates):
+            X = source_rows_table(args, est, args.candidates, args.columns).rows
         else:
             X = read_source_rows(est, args.candidates, args.columns)
         # Every mapping: the GP's variance (LocalGPMapping, AutoMapping's GP), PA's

@@ -14,6 +14,7 @@ from ._common import (
     source_table,
     unit_float,
 )
+from ._logs import add_log_arguments, is_recording, read_rows, source_rows_table
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -57,16 +58,16 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="with --format mcap|db3|bag: the target's columns that are joints (default: the "
         "model's target columns named like the source's joints)",
     )
+    add_log_arguments(tr)
     return tr
 
 
 def _write_bag(args, names: list[str], rows) -> None:
     """The transferred rows as JointState messages at the times of the source log."""
-    from ..io import read_table
     from ..logs import write_transferred
     from ._common import columns_arg
 
-    times = read_table(args.data, ["time"])[0][:, 0]
+    times = read_rows(args, args.data, "time")[0][:, 0]
     if times.shape[0] != rows.shape[0]:
         raise ValueError("--format mcap|db3|bag cannot drop rows: give no support gate")
     write_transferred(
@@ -113,7 +114,10 @@ def run(args: argparse.Namespace) -> int:
         if args.min_support is not None and args.min_log_likelihood is not None:
             raise ValueError("give at most one of --min-support and --min-log-likelihood")
         est = load_mapping(args.model)
-        table = source_table(est, args.data, args.columns)
+        if is_recording(args.data):  # a bag or a LeRobot dataset: read whole, by the log flags
+            table = source_rows_table(args, est, args.data, args.columns)
+        else:
+            table = source_table(est, args.data, args.columns)
         gated = args.min_support is not None or args.min_log_likelihood is not None
         if (gated or args.support) and not getattr(est, "has_support", False):
             raise ValueError(
