@@ -37,6 +37,7 @@ def _factories():
     from local_procrustes.mappings.auto import AutoMapping
     from local_procrustes.mappings.chain import ChainMapping
     from local_procrustes.mappings.gp import LocalGPMapping
+    from local_procrustes.models.identified import IdentifiedDynamics
     from local_procrustes.models.target import TargetModel
 
     return {
@@ -47,6 +48,7 @@ def _factories():
         "AutoMapping": (AutoMapping(random_state=0), XS, XT),
         "ChainMapping": (ChainMapping("ur5", random_state=0), *_ur_pairs()),
         "TargetModel": (TargetModel(random_state=0), Q, XT[:, 2:]),
+        "IdentifiedDynamics": (IdentifiedDynamics("ur5", random_state=0), *_ur5_dynamics()),
     }
 
 

@@ -5,12 +5,14 @@ scikit-learn regressor (:class:`ResidualRegressor`, :class:`FeatureTransferRegre
 prior (the learners of the dynamics study are in :mod:`.dynamics`)."""
 
 from .adapters import FeatureTransferRegressor, ResidualRegressor, make_gp
+from .identified import IdentifiedDynamics
 from .lwpr import LWPR
 from .target import TargetModel
 
 __all__ = [
     "LWPR",
     "FeatureTransferRegressor",
+    "IdentifiedDynamics",
     "ResidualRegressor",
     "TargetModel",
     "make_gp",

@@ -1,0 +1,619 @@
+"""An identified inverse-dynamics model: the arm's rigid-body regressor, friction and armature.
+
+Inverse dynamics of a rigid arm is linear in its parameters (Atkeson, An &
+Hollerbach 1986; Khalil & Dombre, ch. 12):
+
+    tau = Y(q, qd, qdd) pi + diag(qd) f_v + diag(tanh(qd / v_c)) f_c + diag(qdd) I_a
+
+with ``Y`` Pinocchio's joint-torque regressor on the arm's description
+(``computeJointTorqueRegressor``; its kinematics are trusted, its inertias are
+not), ``pi`` the ten inertial parameters of every moving body in its joint's
+frame (Pinocchio's order ``[m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz,
+I_yz, I_zz]``, the inertia about the frame's origin), viscous ``f_v`` and
+Coulomb ``f_c`` friction and rotor inertia ``I_a`` per joint. The Coulomb sign
+is smoothed as ``tanh(qd / v_c)`` with ``v_c = coulomb_velocity`` (0.05 rad/s):
+it is the sign away from ``|qd| < 2 v_c`` and continuous through zero, so that
+samples near rest do not see a jump the data cannot resolve.
+
+:class:`IdentifiedDynamics` solves the least squares problem with a ridge
+towards a prior (the description's own parameters by default, or any
+parameters, e.g. another robot's identified ones):
+
+    min ||W (A x - b)||² + alpha Σ_k c_k² (pi_k - pi0_k)² + eps Σ_k c_k² (phi_k - phi0_k)²
+
+where each joint's equations are divided by that joint's torque spread (``W``:
+the worst joint counts as much as the strongest), ``c_k`` is column ``k``'s RMS
+(so ``alpha`` is dimensionless), ``pi`` the inertial parameters and ``phi`` the
+friction and armature (the description knows nothing of them: a ridge of
+``eps = 1e-8`` only keeps the system well posed). Directions the data cannot
+identify (the unidentifiable combinations of Gautier's base parameters, e.g.
+a first link's mass) stay at the prior. The prior's weight ``alpha`` is chosen
+by K-fold cross-validation over a grid (the folds' summed nMSE).
+
+Physical consistency (Wensing, Kim & Slotine 2017): every body's pseudo-inertia
+
+    J = [[½ tr(I) 1 - I, h], [hᵀ, m]]      (h = m c)
+
+must be positive definite (positive mass, positive-definite inertia, triangle
+inequalities), and friction and armature non-negative. When the ridge solution
+breaks this, it is projected (each ``J``'s eigenvalues floored, friction
+clipped at zero) and refined with the same objective in the log-Cholesky
+parametrisation of Rucker & Wensing (2022), ``J = U Uᵀ`` with ``U`` upper
+triangular of positive diagonal, where every parameter vector is consistent:
+so every fit's parameters are (checked at the end; :func:`is_consistent`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import linalg
+from scipy.optimize import least_squares
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.utils import check_random_state
+from sklearn.utils.validation import check_is_fitted
+
+from .._serialization import SerializableMixin
+from .._threads import limit_threads
+from .._validation import as_2d_float, check_int, check_n_features, check_paired, check_real
+from ..robots.dynamics import ArmDynamics
+
+__all__ = ["IdentifiedDynamics", "is_consistent", "pseudo_inertia"]
+
+_N_BODY = 10
+_ALPHAS = tuple(float(a) for a in np.logspace(-8, 2, 21))
+"""Default grid of prior weights: 1e-8 (the data alone) to 1e2 (the prior dominates)."""
+_FRICTION_RIDGE = 1e-8
+"""Relative ridge of friction and armature towards their priors (only for a well-posed solve)."""
+_EIG_FLOOR = 1e-6
+"""Smallest eigenvalue of a projected pseudo-inertia, relative to its largest."""
+
+
+def pseudo_inertia(params: np.ndarray) -> np.ndarray:
+    """The 4x4 pseudo-inertias ``[[Σ, h], [hᵀ, m]]`` of bodies' parameters, shape (n, 4, 4).
+
+    ``Σ = ½ tr(I) 1 - I`` (the second moment of the mass distribution) for
+    ``I`` the rotational inertia about the frame's origin.
+    """
+    P = np.asarray(params, dtype=np.float64).reshape(-1, _N_BODY)
+    m, h = P[:, 0], P[:, 1:4]
+    ixx, ixy, iyy, ixz, iyz, izz = P[:, 4:].T
+    inertia = np.stack(
+        [
+            np.stack([ixx, ixy, ixz], -1),
+            np.stack([ixy, iyy, iyz], -1),
+            np.stack([ixz, iyz, izz], -1),
+        ],
+        -2,
+    )
+    trace = ixx + iyy + izz
+    J = np.zeros((len(P), 4, 4))
+    J[:, :3, :3] = 0.5 * trace[:, None, None] * np.eye(3) - inertia
+    J[:, :3, 3] = J[:, 3, :3] = h
+    J[:, 3, 3] = m
+    return J
+
+
+def _params_of_pseudo(J: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`pseudo_inertia` (the map is linear): shape (n, 10)."""
+    sigma = J[..., :3, :3]
+    inertia = np.trace(sigma, axis1=-2, axis2=-1)[..., None, None] * np.eye(3) - sigma
+    return np.stack(
+        [
+            J[..., 3, 3],
+            J[..., 0, 3],
+            J[..., 1, 3],
+            J[..., 2, 3],
+            inertia[..., 0, 0],
+            inertia[..., 0, 1],
+            inertia[..., 1, 1],
+            inertia[..., 0, 2],
+            inertia[..., 1, 2],
+            inertia[..., 2, 2],
+        ],
+        -1,
+    )
+
+
+def is_consistent(params: np.ndarray, *, rtol: float = 0.0) -> np.ndarray:
+    """Per body: whether its pseudo-inertia is positive definite (eigenvalues > rtol · largest)."""
+    eig = np.linalg.eigvalsh(pseudo_inertia(params))
+    return eig[:, 0] > rtol * np.abs(eig).max(axis=1)
+
+
+# -- log-Cholesky parametrisation (Rucker & Wensing 2022) -------------------------------------
+# theta = [alpha, d1, d2, d3, s12, s23, s13, t1, t2, t3];
+# U = e^alpha [[e^d1, s12, s13, t1], [0, e^d2, s23, t2], [0, 0, e^d3, t3], [0, 0, 0, 1]].
+_OFF = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+
+
+def _u_of_theta(theta: np.ndarray) -> np.ndarray:
+    T = theta.reshape(-1, _N_BODY)
+    U = np.zeros((len(T), 4, 4))
+    # Clipped exponents: e^±40 is far outside any arm's masses and lengths, and a trial step
+    # of the optimiser must not overflow.
+    for i in range(3):
+        U[:, i, i] = np.exp(np.clip(T[:, 1 + i], -40.0, 40.0))
+    U[:, 3, 3] = 1.0
+    for k, (i, j) in enumerate(_OFF):
+        U[:, i, j] = T[:, 4 + k]
+    return U * np.exp(np.clip(T[:, :1], -40.0, 40.0))[:, :, None]
+
+
+def _theta_of_pseudo(J: np.ndarray) -> np.ndarray:
+    """``theta`` with ``U(theta) U(theta)ᵀ = J`` for positive-definite `J`, shape (n, 10)."""
+    flip = np.eye(4)[::-1]
+    out = np.empty((len(J), _N_BODY))
+    for b, Jb in enumerate(J):
+        # An upper Cholesky factor (J = U Uᵀ) is the flipped lower factor of the flipped J.
+        U = flip @ np.linalg.cholesky(flip @ Jb @ flip) @ flip
+        scale = U[3, 3]
+        V = U / scale
+        out[b, 0] = math.log(scale)
+        out[b, 1:4] = np.log(np.diag(V)[:3])
+        out[b, 4:] = [V[i, j] for i, j in _OFF]
+    return out
+
+
+def _params_of_theta(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bodies' parameters (n, 10) and their Jacobian in theta (n, 10, 10)."""
+    U = _u_of_theta(theta)
+    T = theta.reshape(-1, _N_BODY)
+    n = len(T)
+    dU = np.zeros((n, _N_BODY, 4, 4))
+    dU[:, 0] = U
+    scale = np.exp(np.clip(T[:, 0], -40.0, 40.0))
+    for i in range(3):
+        dU[:, 1 + i, i, i] = U[:, i, i]
+    for k, (i, j) in enumerate(_OFF):
+        dU[:, 4 + k, i, j] = scale
+    J = U @ np.swapaxes(U, -1, -2)
+    Ut = np.swapaxes(U, -1, -2)[:, None]
+    dJ = dU @ Ut + np.swapaxes(dU @ Ut, -1, -2)
+    return _params_of_pseudo(J), np.swapaxes(_params_of_pseudo(dJ), -1, -2)
+
+
+def _project(params: np.ndarray) -> np.ndarray:
+    """The nearest consistent parameters body by body: pseudo-inertia eigenvalues floored."""
+    J = pseudo_inertia(params)
+    w, V = np.linalg.eigh(J)
+    floor = _EIG_FLOOR * np.maximum(np.abs(w).max(axis=1, keepdims=True), 1e-12)
+    w = np.maximum(w, floor)
+    return _params_of_pseudo((V * w[:, None, :]) @ np.swapaxes(V, -1, -2)).reshape(-1)
+
+
+def _joint_weights(tau: np.ndarray) -> np.ndarray:
+    spread = tau.std(axis=0)
+    floor = 1e-9 * max(float(np.abs(tau).max()), 1e-300)
+    return 1.0 / np.where(spread > floor, spread, max(floor, 1.0))
+
+
+class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
+    """Identified inverse dynamics ``[q, qd, qdd] -> tau`` of an arm with a known description.
+
+    Parameters
+    ----------
+    arm : str, default='ur5'
+        The arm whose description gives the kinematics and the regressor (a key of
+        :data:`local_procrustes.robots.dynamics.ARMS`).
+    prior : array-like of shape (10 * n_bodies,), optional
+        The inertial parameters the ridge pulls towards (Pinocchio's order, body
+        by body); None: the description's own. Another robot's identified
+        :attr:`parameters_` on matching bodies is the prior of a target known
+        only by its kinematics.
+    bodies : sequence of int, optional
+        Indices (0-based among the moving bodies; negative from the tip) of the
+        bodies whose inertial parameters are identified; the others stay at the
+        prior (e.g. ``[-1]``: a payload on a known arm). None: all.
+    alpha : float, optional
+        The prior's weight (dimensionless, see the module); None: chosen from
+        `alphas` by `cv`-fold cross-validation.
+    alphas : sequence of float, optional
+        The grid of `alpha` (default 21 values log-spaced over 1e-8..1e2).
+    cv : int, default=5
+        Folds of the cross-validation (samples, not equations, are split).
+    friction : bool, default=True
+        Identify viscous and Coulomb friction per joint.
+    armature : bool, default=True
+        Identify rotor inertia per joint.
+    coulomb_velocity : float, default=0.05
+        ``v_c`` of the smoothed Coulomb sign ``tanh(qd / v_c)`` (rad/s).
+    random_state : int, RandomState or None
+        Shuffles the cross-validation folds.
+
+    Attributes
+    ----------
+    parameters_ : ndarray of shape (10 * n_bodies,)
+        The identified inertial parameters, physically consistent.
+    viscous_, coulomb_, armature_ : ndarray of shape (n_joints,)
+        Friction and rotor inertia (zero when not identified); non-negative.
+    alpha_ : float
+        The prior weight used.
+    cv_errors_ : ndarray of shape (n_alphas,)
+        Cross-validated mean nMSE per grid value (empty when `alpha` is given).
+    projected_ : bool
+        Whether the ridge solution broke physical consistency and was projected.
+    n_features_in_ : int
+        ``3 * n_joints``.
+    n_outputs_ : int
+        ``n_joints``.
+    """
+
+    def __init__(
+        self,
+        arm: str = "ur5",
+        prior=None,
+        bodies=None,
+        alpha: float | None = None,
+        alphas=None,
+        cv: int = 5,
+        friction: bool = True,
+        armature: bool = True,
+        coulomb_velocity: float = 0.05,
+        random_state=None,
+    ):
+        self.arm = arm
+        self.prior = prior
+        self.bodies = bodies
+        self.alpha = alpha
+        self.alphas = alphas
+        self.cv = cv
+        self.friction = friction
+        self.armature = armature
+        self.coulomb_velocity = coulomb_velocity
+        self.random_state = random_state
+
+    # -- the description -----------------------------------------------------------------
+    def _model(self):
+        cached = getattr(self, "_pin_model", None)
+        if cached is None or cached[0] != self.arm:
+            model = ArmDynamics(self.arm).model_nominal
+            cached = (self.arm, model, model.createData())
+            self._pin_model = cached
+        return cached[1], cached[2]
+
+    def nominal_parameters(self) -> np.ndarray:
+        """The description's inertial parameters (the default prior), shape (10 * n_bodies,)."""
+        model, _ = self._model()
+        return np.concatenate(
+            [model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)]
+        )
+
+    def _split(self, X: np.ndarray, nj: int):
+        return X[:, :nj], X[:, nj : 2 * nj], X[:, 2 * nj :]
+
+    def _design(self, X: np.ndarray) -> np.ndarray:
+        """The regressor rows ``[Y, diag(qd), diag(tanh(qd/v_c)), diag(qdd)]``, (n, nj, p)."""
+        import pinocchio as pin
+
+        model, data = self._model()
+        nj = model.nv
+        Q, V, A = self._split(X, nj)
+        n_rb = _N_BODY * (model.njoints - 1)
+        extra = 2 * nj * bool(self.friction) + nj * bool(self.armature)
+        out = np.zeros((len(X), nj, n_rb + extra))
+        for i in range(len(X)):
+            out[i, :, :n_rb] = pin.computeJointTorqueRegressor(model, data, Q[i], V[i], A[i])
+        col, diag = n_rb, np.arange(nj)
+        if self.friction:
+            out[:, diag, col + diag] = V
+            out[:, diag, col + nj + diag] = np.tanh(V / self.coulomb_velocity)
+            col += 2 * nj
+        if self.armature:
+            out[:, diag, col + diag] = A
+        return out
+
+    def _check_params(self, model) -> tuple[np.ndarray, np.ndarray]:
+        n_bodies = model.njoints - 1
+        if self.prior is None:
+            prior = self.nominal_parameters()
+        else:
+            prior = np.asarray(self.prior, dtype=np.float64).reshape(-1)
+            if prior.shape != (_N_BODY * n_bodies,) or not np.all(np.isfinite(prior)):
+                raise ValueError(
+                    f"prior must hold {_N_BODY} finite inertial parameters for each of the "
+                    f"{n_bodies} bodies of {self.arm} ({_N_BODY * n_bodies} values); got shape "
+                    f"{prior.shape}."
+                )
+            if not np.all(is_consistent(prior)):
+                raise ValueError(
+                    "prior must be physically consistent (positive-definite pseudo-inertia "
+                    f"per body); bodies {np.flatnonzero(~is_consistent(prior)).tolist()} are not."
+                )
+        if self.bodies is None:
+            bodies = np.arange(n_bodies)
+        else:
+            raw = np.asarray(self.bodies).reshape(-1)
+            if raw.size == 0 or not np.issubdtype(raw.dtype, np.integer):
+                raise TypeError(
+                    f"bodies must be a non-empty sequence of ints; got {self.bodies!r}."
+                )
+            if np.any(raw >= n_bodies) or np.any(raw < -n_bodies):
+                raise ValueError(
+                    f"bodies must index the {n_bodies} moving bodies of {self.arm}; got "
+                    f"{self.bodies!r}."
+                )
+            bodies = np.unique(raw % n_bodies)
+        if self.alpha is not None:
+            check_real(self.alpha, "alpha", low=0.0)
+        alphas = _ALPHAS if self.alphas is None else self.alphas
+        alphas = np.asarray(alphas, dtype=np.float64).reshape(-1)
+        if alphas.size == 0 or not np.all(np.isfinite(alphas)) or np.any(alphas < 0):
+            raise ValueError(f"alphas must be non-negative finite numbers; got {self.alphas!r}.")
+        check_int(self.cv, "cv", low=2)
+        check_real(self.coulomb_velocity, "coulomb_velocity", low=0.0, low_inclusive=False)
+        return prior, bodies, alphas
+
+    # -- fit -------------------------------------------------------------------------------
+    def fit(self, X, y, sample_weight=None) -> IdentifiedDynamics:
+        """Identify the parameters from samples ``X = [q, qd, qdd]`` and torques ``y``.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, 3 * n_joints)
+        y : array-like of shape (n_samples, n_joints)
+        sample_weight : array-like of shape (n_samples,), optional
+            Positive weights of the samples' equations.
+        """
+        # Problems of ~80 unknowns: BLAS threads only add contention.
+        with limit_threads(1):
+            return self._fit(X, y, sample_weight)
+
+    def _fit(self, X, y, sample_weight) -> IdentifiedDynamics:
+        if y is None:
+            raise ValueError(
+                "IdentifiedDynamics requires y to be passed, but the target y is None; pass "
+                "the torques of shape (n_samples, n_joints)."
+            )
+        if not isinstance(self.arm, str):
+            raise TypeError(f"arm must be an arm's name (str); got {type(self.arm).__name__}.")
+        X, T, _ = check_paired(X, y, min_rows=2)
+        model, _ = self._model()
+        nj = model.nv
+        if X.shape[1] != 3 * nj or T.shape[1] != nj:
+            raise ValueError(
+                f"{self.arm} has {nj} joints: X must be [q, qd, qdd] with {3 * nj} columns and y "
+                f"the {nj} joint torques; got X of shape {X.shape} and y of shape {T.shape}."
+            )
+        prior, bodies, alphas = self._check_params(model)
+        w = np.ones(len(X)) if sample_weight is None else np.asarray(sample_weight, float)
+        if w.shape != (len(X),) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise ValueError(
+                f"sample_weight must hold one positive finite weight per sample ({len(X)})."
+            )
+        n_rb = _N_BODY * (model.njoints - 1)
+        D = self._design(X)
+        p_extra = D.shape[2] - n_rb
+        # Prior of the whole vector: inertial prior, zero friction, the description's armature.
+        x0 = np.concatenate([prior, np.zeros(p_extra)])
+        if self.armature:
+            x0[-nj:] = model.armature
+        # Free columns: the identified bodies' ten each, then friction and armature.
+        free = np.concatenate(
+            [(_N_BODY * bodies[:, None] + np.arange(_N_BODY)).ravel(), n_rb + np.arange(p_extra)]
+        ).astype(np.int64)
+        is_inertial = free < n_rb
+        scale = _joint_weights(T) * np.sqrt(w)[:, None]
+        Aw = D * scale[:, :, None]  # (n, nj, p)
+        bw = (T - np.einsum("njp,p->nj", D, x0)) * scale  # residual of the prior
+        A_free = Aw[:, :, free]
+        c2 = np.mean(A_free.reshape(-1, free.size) ** 2, axis=0)
+        c2 = np.maximum(c2, 1e-12 * max(float(c2.max()), 1e-300))
+        penalty_shape = np.where(is_inertial, c2, _FRICTION_RIDGE * c2)
+        rb_penalty = np.where(is_inertial, c2, 0.0)
+
+        if self.alpha is None:
+            errors = self._cross_validate(A_free, bw, penalty_shape, rb_penalty, alphas)
+            self.cv_errors_ = errors
+            alpha = float(alphas[int(np.argmin(errors))])
+        else:
+            self.cv_errors_ = np.empty(0)
+            alpha = float(self.alpha)
+        A2 = A_free.reshape(-1, free.size)
+        b2 = bw.reshape(-1)
+        ridge = np.where(is_inertial, alpha * c2, _FRICTION_RIDGE * c2)
+        delta = _ridge_solve(A2.T @ A2, A2.T @ b2, ridge)
+        x = x0.copy()
+        x[free] += delta
+
+        consistent = self._consistent(x, n_rb, p_extra)
+        self.projected_ = not consistent
+        if not consistent:
+            x = self._refine(x, x0, free, A2, b2, ridge, n_rb, nj)
+        if not self._consistent(x, n_rb, p_extra, rtol=0.0):
+            raise RuntimeError(  # pragma: no cover - the refinement stays in the open set
+                "identification ended on physically inconsistent parameters"
+            )
+        self.alpha_ = alpha
+        self.parameters_ = x[:n_rb].copy()
+        extra = x[n_rb:]
+        zeros = np.zeros(nj)
+        self.viscous_ = extra[:nj].copy() if self.friction else zeros
+        self.coulomb_ = extra[nj : 2 * nj].copy() if self.friction else zeros.copy()
+        self.armature_ = extra[-nj:].copy() if self.armature else zeros.copy() + model.armature
+        self.n_features_in_ = 3 * nj
+        self.n_outputs_ = nj
+        return self
+
+    @staticmethod
+    def _consistent(x: np.ndarray, n_rb: int, p_extra: int, rtol: float = 0.0) -> bool:
+        return bool(np.all(is_consistent(x[:n_rb], rtol=rtol)) and np.all(x[n_rb:] >= 0))
+
+    def _cross_validate(self, A, b, penalty_shape, rb_penalty, alphas) -> np.ndarray:
+        n = len(A)
+        k = min(self.cv, n)
+        rng = check_random_state(self.random_state)
+        folds = np.array_split(rng.permutation(n), k)
+        errors = np.zeros(len(alphas))
+        p = A.shape[2]
+        G_all = np.einsum("njp,njq->pq", A, A)
+        r_all = np.einsum("njp,nj->p", A, b)
+        extra = penalty_shape * (rb_penalty == 0)  # friction's fixed ridge
+        for test in folds:
+            At, bt = A[test], b[test]
+            G = G_all - np.einsum("njp,njq->pq", At, At)
+            r = r_all - np.einsum("njp,nj->p", At, bt)
+            At2, bt2 = At.reshape(-1, p), bt.reshape(-1)
+            for i, alpha in enumerate(alphas):
+                delta = _ridge_solve(G, r, alpha * rb_penalty + extra)
+                # Equations are scaled by the joints' spreads: squared residuals are nMSE units.
+                errors[i] += float(np.sum((At2 @ delta - bt2) ** 2))
+        return errors / (n * A.shape[1])
+
+    def _refine(self, x, x0, free, A2, b2, ridge, n_rb, nj):
+        """The ridge objective in log-Cholesky parameters, from the projected solution."""
+        bodies = np.unique(free[free < n_rb] // _N_BODY)
+        extra_idx = free[free >= n_rb]
+        # ||A2 d - b2||² = ||R d - Qᵀ b2||² + const (A2 = QR): the search then works on
+        # p + p rows, whatever the number of samples.
+        Qm, A2 = np.linalg.qr(A2)
+        b2 = Qm.T @ b2
+        start = x.copy()
+        start[:n_rb] = _project(x[:n_rb])
+        start[n_rb:] = np.maximum(x[n_rb:], 0.0)
+        theta0 = _theta_of_pseudo(pseudo_inertia(start[:n_rb])[bodies]).reshape(-1)
+        # Columns of the free parameters in A2's order (free = bodies' tens, then extras).
+        n_theta = theta0.size
+        sqrt_ridge = np.sqrt(ridge)
+        x0_free = x0[free]
+
+        def unpack(z):
+            params, dparams = _params_of_theta(z[:n_theta])
+            xf = np.concatenate([params.reshape(-1), z[n_theta:]])
+            return xf, dparams
+
+        def residual(z):
+            xf, _ = unpack(z)
+            delta = xf - x0_free
+            return np.concatenate([A2 @ delta - b2, sqrt_ridge * delta])
+
+        def jacobian(z):
+            _, dparams = unpack(z)
+            dx = linalg.block_diag(*dparams) if len(dparams) else np.zeros((0, 0))
+            full = np.zeros((free.size, z.size))
+            full[:n_theta, :n_theta] = dx
+            full[n_theta:, n_theta:] = np.eye(z.size - n_theta)
+            return np.vstack([A2 @ full, sqrt_ridge[:, None] * full])
+
+        z0 = np.concatenate([theta0, start[extra_idx]])
+        lower = np.r_[np.full(n_theta, -np.inf), np.zeros(extra_idx.size)]
+        res = least_squares(
+            residual,
+            z0,
+            jac=jacobian,
+            bounds=(lower, np.full(z0.size, np.inf)),
+            method="trf",
+            max_nfev=100,
+        )
+        xf, _ = unpack(res.x)
+        out = start.copy()
+        out[free] = xf
+        # The projected start is consistent by construction: keep it if the search did not
+        # improve on it within the open set of consistent parameters.
+        if not self._consistent(out, n_rb, 0) or 2 * res.cost > float(np.sum(residual(z0) ** 2)):
+            return start
+        return out
+
+    # -- predict ---------------------------------------------------------------------------
+    def predict(self, X) -> np.ndarray:
+        """Torques, shape (n_samples, n_joints)."""
+        check_is_fitted(self, "parameters_")
+        X = as_2d_float(X, "X")
+        check_n_features(X, self.n_features_in_, "IdentifiedDynamics", "X")
+        import pinocchio as pin
+
+        model, _ = self._model()
+        identified = self._identified_model(model)
+        data = identified.createData()
+        nj = model.nv
+        Q, V, A = self._split(X, nj)
+        out = np.empty((len(X), nj))
+        for i in range(len(X)):
+            out[i] = pin.rnea(identified, data, Q[i], V[i], A[i])
+        return out + V * self.viscous_ + self.coulomb_ * np.tanh(V / self.coulomb_velocity)
+
+    def _identified_model(self, model):
+        """The description with the identified inertias and armature (RNEA: 2 us a sample,
+        against 100 us for the regressor; the same torques up to rounding)."""
+        import pinocchio as pin
+
+        cached = getattr(self, "_rnea_model", None)
+        key = (self.arm, self.parameters_.tobytes(), self.armature_.tobytes())
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        identified = model.copy()
+        P = self.parameters_.reshape(-1, _N_BODY)
+        for j in range(1, model.njoints):
+            identified.inertias[j] = pin.Inertia.FromDynamicParameters(P[j - 1])
+        identified.armature = self.armature_.copy()
+        self._rnea_model = (key, identified)
+        return identified
+
+    def base_parameter_error(self, reference: np.ndarray, X) -> float:
+        """Largest error of the identifiable combinations against `reference`, relative.
+
+        The parameter error ``x - x_ref`` projected on the row space of the
+        regressor at states `X` (the directions the data identify), as
+        ``max |A (x - x_ref)| / max |A x_ref|``: zero when the two models give
+        the same torques at every state of `X`.
+        """
+        check_is_fitted(self, "parameters_")
+        D = self._design(as_2d_float(X, "X"))
+        x = np.concatenate(
+            [self.parameters_]
+            + ([self.viscous_, self.coulomb_] if self.friction else [])
+            + ([self.armature_] if self.armature else [])
+        )
+        ref = np.asarray(reference, dtype=np.float64).reshape(-1)
+        A = D.reshape(-1, D.shape[2])
+        return float(np.abs(A @ (x - ref)).max() / np.abs(A @ ref).max())
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = False
+        tags.target_tags.required = True
+        return tags
+
+    # -- save / load -----------------------------------------------------------------------
+    def _get_state(self):
+        state = {
+            "alpha_": self.alpha_,
+            "projected_": bool(self.projected_),
+            "n_features_in_": int(self.n_features_in_),
+            "n_outputs_": int(self.n_outputs_),
+        }
+        arrays = {
+            "parameters_": self.parameters_,
+            "viscous_": self.viscous_,
+            "coulomb_": self.coulomb_,
+            "armature_": self.armature_,
+            "cv_errors_": self.cv_errors_,
+        }
+        return state, arrays
+
+    def _set_state(self, state, arrays):
+        self.alpha_ = float(state["alpha_"])
+        self.projected_ = bool(state["projected_"])
+        self.n_features_in_ = int(state["n_features_in_"])
+        self.n_outputs_ = int(state["n_outputs_"])
+        for name in ("parameters_", "viscous_", "coulomb_", "armature_", "cv_errors_"):
+            setattr(self, name, np.asarray(arrays[name], dtype=np.float64))
+        model, _ = self._model()
+        nj = model.nv
+        if (
+            self.parameters_.shape != (_N_BODY * (model.njoints - 1),)
+            or self.n_features_in_ != 3 * nj
+            or any(getattr(self, k).shape != (nj,) for k in ("viscous_", "coulomb_", "armature_"))
+        ):
+            raise ValueError(f"the stored arrays do not fit the arm {self.arm}")
+
+
+def _ridge_solve(G: np.ndarray, r: np.ndarray, ridge: np.ndarray) -> np.ndarray:
+    """``(G + diag(ridge))⁻¹ r`` by Cholesky (symmetric positive definite once ridged)."""
+    M = G + np.diag(ridge)
+    try:
+        return linalg.cho_solve(linalg.cho_factor(M, lower=True, check_finite=False), r)
+    except linalg.LinAlgError:
+        return linalg.lstsq(M, r, check_finite=False)[0]

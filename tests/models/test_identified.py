@@ -1,0 +1,227 @@
+"""The identified inverse-dynamics model: recovery, payload, physical consistency, contract."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from sklearn.exceptions import NotFittedError
+from sklearn.utils.estimator_checks import parametrize_with_checks
+
+from local_procrustes.models.identified import (
+    IdentifiedDynamics,
+    _params_of_theta,
+    _project,
+    _theta_of_pseudo,
+    is_consistent,
+    pseudo_inertia,
+)
+from local_procrustes.robots.dynamics import ArmDynamics, UnmodelledEffects, typical_effects
+
+EPS = np.finfo(np.float64).eps
+
+
+def _states(arm, n, seed):
+    rng = np.random.default_rng(seed)
+    nj = arm.n_joints
+    q = rng.uniform(np.maximum(arm.lower, -2.5), np.minimum(arm.upper, 2.5), (n, nj))
+    return np.hstack([q, rng.uniform(-1, 1, (n, nj)), rng.uniform(-2, 2, (n, nj))])
+
+
+def _torques(arm, X, **kw):
+    nj = arm.n_joints
+    return arm.inverse_dynamics(X[:, :nj], X[:, nj : 2 * nj], X[:, 2 * nj :], **kw)
+
+
+def _true_vector(arm):
+    params = np.concatenate(
+        [arm.model_true.inertias[j].toDynamicParameters() for j in range(1, arm.model_true.njoints)]
+    )
+    per_joint = [
+        np.broadcast_to(np.asarray(getattr(arm.effects, k), float), (arm.n_joints,))
+        for k in ("viscous", "coulomb", "armature")
+    ]
+    return np.concatenate([params, *per_joint])
+
+
+@pytest.fixture(scope="module")
+def ur10():
+    effects = typical_effects("ur10", random_state=0).without("noise")
+    return ArmDynamics("ur10", effects)
+
+
+def test_identification_recovers_the_identifiable_parameters(ur10):
+    """Noise-free samples of the true arm (payload, friction, armature): the fitted model
+    equals the truth on every direction the data identify.
+
+    The regressor holds the true model exactly (Pinocchio's rigid body + the simulator's
+    friction form with the same v_c), so the least-squares residual is rounding: with a
+    ridge of 1e-12 (relative to the columns' scale) the identifiable combinations move by
+    ~1e-12 relative, and conditioning (cond(A) < 1e5 here) turns eps into < 1e-10.
+    """
+    X, Xt = _states(ur10, 300, 1), _states(ur10, 500, 2)
+    model = IdentifiedDynamics("ur10", alpha=1e-12).fit(X, _torques(ur10, X))
+    truth = _true_vector(ur10)
+    assert model.base_parameter_error(truth, Xt) < 1e-6
+    Tt = _torques(ur10, Xt)
+    np.testing.assert_allclose(model.predict(Xt), Tt, atol=1e-6 * np.abs(Tt).max())
+    assert np.all(is_consistent(model.parameters_))
+    # The description alone is far from these torques (what there is to identify).
+    nominal = IdentifiedDynamics("ur10").nominal_parameters()
+    gap = np.concatenate([nominal, np.zeros(18)]) - truth
+    assert np.abs(gap).max() > 1.0
+
+
+def test_a_payload_is_found_in_the_last_body():
+    """2 kg on the tool of a known UR5: identifying only the last body gives its mass + 2 kg
+    and first moment + 2 kg * centre, noise-free, to rounding (1e-9 relative)."""
+    arm = ArmDynamics("ur5", UnmodelledEffects(payload_mass=2.0, payload_offset=(0.0, 0.02, 0.1)))
+    X = _states(arm, 200, 3)
+    model = IdentifiedDynamics("ur5", bodies=[-1], friction=False, armature=False, alpha=1e-12)
+    model.fit(X, _torques(arm, X))
+    found = model.parameters_.reshape(-1, 10)
+    nominal = model.nominal_parameters().reshape(-1, 10)
+    true_last = arm.model_true.inertias[6].toDynamicParameters()
+    np.testing.assert_array_equal(found[:-1], nominal[:-1])  # the other bodies: the prior
+    assert found[-1, 0] - nominal[-1, 0] == pytest.approx(2.0, rel=1e-9)
+    np.testing.assert_allclose(found[-1], true_last, rtol=0, atol=1e-8 * np.abs(true_last).max())
+
+
+@pytest.mark.parametrize("name", ["ur10", "panda"])
+def test_every_fit_is_physically_consistent(name):
+    """Few noisy samples, where the ridge solution breaks consistency: the projection and
+    the log-Cholesky refinement give positive-definite pseudo-inertias, friction >= 0."""
+    arm = ArmDynamics(name, typical_effects(name, random_state=0))
+    projected = []
+    for n, seed in ((12, 4), (20, 5), (40, 6)):
+        X = _states(arm, n, seed)
+        model = IdentifiedDynamics(name, random_state=0).fit(
+            X, _torques(arm, X, noise=True, random_state=seed)
+        )
+        assert np.all(np.linalg.eigvalsh(pseudo_inertia(model.parameters_))[:, 0] > 0)
+        for value in (model.viscous_, model.coulomb_, model.armature_):
+            assert np.all(value >= 0)
+        projected.append(model.projected_)
+    assert any(projected)  # the projection path was exercised, not only the easy one
+
+
+def test_pseudo_inertia_is_pinocchios():
+    arm = ArmDynamics("panda")
+    for j in range(1, arm.model_nominal.njoints):
+        p = arm.model_nominal.inertias[j].toDynamicParameters()
+        expected = pin.PseudoInertia.FromDynamicParameters(p).toMatrix()
+        np.testing.assert_allclose(pseudo_inertia(p)[0], expected, rtol=0, atol=4 * EPS * p[0])
+
+
+def test_log_cholesky_round_trip_and_jacobian():
+    arm = ArmDynamics("ur5")
+    params = np.concatenate(
+        [arm.model_nominal.inertias[j].toDynamicParameters() for j in range(1, 7)]
+    )
+    theta = _theta_of_pseudo(pseudo_inertia(params))
+    back, jac = _params_of_theta(theta.reshape(-1))
+    np.testing.assert_allclose(back.reshape(-1), params, rtol=1e-12, atol=1e-14)
+    # Central differences: error O(h²) with h = 1e-6 -> ~1e-12 relative to |dp/dtheta|.
+    h = 1e-6
+    for k in range(10):
+        step = np.zeros_like(theta)
+        step[:, k] = h
+        plus = _params_of_theta((theta + step).reshape(-1))[0]
+        minus = _params_of_theta((theta - step).reshape(-1))[0]
+        np.testing.assert_allclose((plus - minus) / (2 * h), jac[:, :, k], atol=1e-7)
+
+
+def test_projection_makes_any_parameters_consistent():
+    rng = np.random.default_rng(0)
+    bad = rng.normal(size=60)
+    assert not np.all(is_consistent(bad))
+    assert np.all(is_consistent(_project(bad)))
+    good = IdentifiedDynamics("ur5").nominal_parameters()
+    # A consistent body is a fixed point (its eigenvalues are above the floor).
+    np.testing.assert_allclose(_project(good), good, rtol=1e-10, atol=1e-14)
+
+
+def test_prior_from_another_robot_and_save_load(tmp_path, ur10):
+    X = _states(ur10, 30, 7)
+    T = _torques(ur10, X)
+    prior = IdentifiedDynamics("ur10").nominal_parameters() * 1.1  # consistent (scaled)
+    model = IdentifiedDynamics("ur10", prior=prior, random_state=0).fit(X, T)
+    assert model.cv_errors_.shape == (21,) and model.alpha_ in np.logspace(-8, 2, 21)
+    model.save(tmp_path / "id.npz")
+    back = IdentifiedDynamics.load(tmp_path / "id.npz")
+    np.testing.assert_array_equal(back.predict(X), model.predict(X))
+    assert back.get_params() == model.get_params() | {"prior": list(prior)}
+
+
+def test_errors(ur10):
+    X = _states(ur10, 10, 8)
+    T = _torques(ur10, X)
+    with pytest.raises(NotFittedError):
+        IdentifiedDynamics("ur10").predict(X)
+    with pytest.raises(ValueError, match="18 columns"):
+        IdentifiedDynamics("ur10").fit(X[:, :17], T)
+    with pytest.raises(ValueError, match="prior must hold"):
+        IdentifiedDynamics("ur10", prior=np.ones(5)).fit(X, T)
+    with pytest.raises(ValueError, match="physically consistent"):
+        IdentifiedDynamics("ur10", prior=-IdentifiedDynamics("ur10").nominal_parameters()).fit(X, T)
+    with pytest.raises(ValueError, match="bodies"):
+        IdentifiedDynamics("ur10", bodies=[6]).fit(X, T)
+    with pytest.raises(ValueError, match="unknown arm"):
+        IdentifiedDynamics("ur11").fit(X, T)
+    with pytest.raises(ValueError, match="sample_weight"):
+        IdentifiedDynamics("ur10").fit(X, T, sample_weight=np.zeros(10))
+    model = IdentifiedDynamics("ur10", alpha=1e-3).fit(X, T)
+    with pytest.raises(ValueError, match=r"columns|features"):
+        model.predict(X[:, :5])
+
+
+# scikit-learn's data-generating checks feed X of 1-30 arbitrary columns; this model's X is
+# the arm's [q, qd, qdd] (18 columns for a UR5) and it refuses any other width with a
+# ValueError naming the expected columns. Those checks are marked; the same properties are
+# checked on the arm's own rows below (fit returns self, parameters untouched, idempotent,
+# sample order, pickling, n_features_in_).
+_WIDTH = "X must be the arm's [q, qd, qdd] (18 columns), which the check's data are not"
+_DATA_CHECKS = (
+    "check_fit_score_takes_y check_estimators_overwrite_params check_dont_overwrite_parameters "
+    "check_estimators_fit_returns_self check_readonly_memmap_input "
+    "check_n_features_in_after_fitting check_positive_only_tag_during_fit "
+    "check_estimators_dtypes check_sample_weights_not_an_array check_sample_weights_list "
+    "check_all_zero_sample_weights_error check_sample_weights_shape "
+    "check_sample_weights_not_overwritten check_sample_weight_equivalence_on_dense_data "
+    "check_dtype_object check_pipeline_consistency check_estimators_nan_inf "
+    "check_estimators_pickle check_f_contiguous_array_estimator check_regressors_train "
+    "check_regressor_data_not_an_array check_regressor_multioutput "
+    "check_regressors_no_decision_function check_regressors_int "
+    "check_methods_sample_order_invariance check_methods_subset_invariance "
+    "check_fit2d_1feature check_dict_unchanged check_fit_idempotent check_fit_check_is_fitted "
+    "check_n_features_in check_fit2d_predict1d "
+    "check_supervised_y_2d "
+    "check_regressors_int"
+).split()
+
+
+@parametrize_with_checks(
+    [IdentifiedDynamics("ur5", alpha=1e-3)],
+    expected_failed_checks=lambda est: dict.fromkeys(_DATA_CHECKS, _WIDTH),
+)
+def test_sklearn_contract(estimator, check):
+    check(estimator)
+
+
+def test_contract_on_the_arms_rows():
+    import pickle
+
+    from sklearn.base import clone
+
+    arm = ArmDynamics("ur5", typical_effects("ur5", random_state=1))
+    X = _states(arm, 40, 9)
+    T = _torques(arm, X, noise=True, random_state=0)
+    est = IdentifiedDynamics("ur5", random_state=0)
+    params = clone(est).get_params()
+    assert est.fit(X, T) is est
+    assert est.get_params() == params and est.n_features_in_ == 18
+    first = est.predict(X)
+    np.testing.assert_array_equal(clone(est).fit(X, T).predict(X), first)  # idempotent
+    perm = np.random.default_rng(0).permutation(len(X))
+    np.testing.assert_allclose(est.predict(X[perm]), first[perm], rtol=0, atol=0)
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(est)).predict(X), first)
+    with pytest.raises(ValueError, match="requires y"):
+        IdentifiedDynamics("ur5").fit(X, None)
