@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 
 from . import (
+    babble,
     demo,
     export_urdf,
     fit,
@@ -48,6 +49,7 @@ COMMANDS = (
     table,
     pair,
     export_urdf,
+    babble,
 )
 """The command modules, in the order of ``lpa --help``."""
 

@@ -66,6 +66,7 @@ def _input_table(est, path: str, columns: str | None):
 
 def run(args: argparse.Namespace) -> int:
     """Predict every row of the table in chunks and write the outputs atomically."""
+    from .. import babbling  # noqa: F401  (registers the goal-babbling models for load)
     from ..io import TableWriter, load
     from ..models import target  # noqa: F401  (registers lpa learn's TargetModel for load)
 

@@ -35,6 +35,7 @@ REGISTRY: dict[str, str] = {
     "correspondence": "local_procrustes.experiments.correspondence",
     "realarms": "local_procrustes.experiments.realarms",
     "dynamics": "local_procrustes.experiments.dynamics",
+    "babbling": "local_procrustes.experiments.babbling",
 }
 """Experiment name -> module. ``all`` on the command line means every entry, in order."""
 
