@@ -211,7 +211,7 @@ def make_learner(name: str = "lwpr", **params):
 
 DEFAULT_MAPPING = "auto"
 """The library's default mapping (:func:`make_mapping`):
-:class:`~local_procrustes.mappings.AutoMapping`, the lowest held-out error among PA, LPA
+:class:`~local_procrustes.mappings.AutoMapping`, the lowest held-out error among PA
 and GP-corrected maps (measured best on real arms, BENCHMARKS.md "Real arms"); pass
 ``mapping="auto"`` to :func:`transfer_and_evaluate`."""
 

@@ -1,4 +1,4 @@
-"""The default mapping: the best of PA, LPA and GP-corrected maps on held-out pairs.
+"""The default mapping: the best of PA, GP-corrected maps and the calibrated chain, held out.
 
 :class:`AutoMapping` fits every candidate on all folds of the pairs but one,
 ``n_splits`` times, scores it on the held-out folds (RMSE of the target rows, Euclidean per row,
@@ -84,7 +84,7 @@ def _row_errors(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 
 class AutoMapping(MappingEstimator):
-    """The mapping with the lowest held-out error among PA, LPA and GP-corrected maps.
+    """The mapping with the lowest held-out error among PA, GP-corrected maps and the chain.
 
     Parameters
     ----------
@@ -364,6 +364,6 @@ class AutoMapping(MappingEstimator):
         self.estimator_ = est
 
 
-@register_mapping("auto", "the lowest held-out error among PA, LPA and GP-corrected maps")
+@register_mapping("auto", "the lowest held-out error among PA, GP-corrected maps and the chain")
 def _make_auto(width, random_state, **params) -> AutoMapping:
     return AutoMapping(**{"random_state": random_state, **params})
