@@ -414,7 +414,7 @@ class ChainMapping(MappingEstimator):
             "GP correction": "yes" if self.correction_ is not None else "no",
         }
         if self.correction_ is not None:
-            out.update({f"GP {k}": v for k, v in self.correction_._describe().items()})
+            out.update({f"correction: {k}": v for k, v in self.correction_._describe().items()})
         return out
 
     # -- persistence ----------------------------------------------------------------------------
