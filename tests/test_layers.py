@@ -46,7 +46,8 @@ RUNGS: tuple[tuple[str, tuple[str, ...], str], ...] = (
     ("robots", ("robots.ik", "robots.arms", "robots.urdf"), "none"),
     ("robots", ("robots.descriptions",), "none"),  # real arms from robot descriptions, via urdf
     ("robots", ("robots.dynamics",), "none"),  # rigid-body dynamics (Pinocchio) of those arms
-    ("robots", ("robots.calibration",), "none"),  # chains fitted to measured poses (PoE)
+    # chains fitted to measured poses (PoE), and chains written as URDF files
+    ("robots", ("robots.calibration", "robots.urdf_export"), "none"),
     ("robots", ("robots",), "none"),
     # logs: robots' recordings as tables (ROS bags, MCAP, LeRobot); end effector via robots/.
     ("logs", ("logs.*",), "acyclic"),

@@ -8,8 +8,8 @@ from sklearn.utils.estimator_checks import parametrize_with_checks
 from local_procrustes import load
 from local_procrustes.experiments._perturbed import perturbed_arm
 from local_procrustes.mappings import ChainMapping, chain_joint_names, make_mapping, mapping_names
-from local_procrustes.mappings.urdf_export import urdf_text
 from local_procrustes.robots import KinematicChain, load_description, planar_2link
+from local_procrustes.robots.urdf_export import urdf_text
 
 EXACT = 1e-9
 

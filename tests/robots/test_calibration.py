@@ -5,7 +5,6 @@ import pytest
 
 from local_procrustes.experiments._perturbed import perturbed_arm
 from local_procrustes.mappings import chain_joint_names, export_urdf
-from local_procrustes.mappings.urdf_export import urdf_text
 from local_procrustes.robots import (
     KinematicChain,
     ProductOfExponentials,
@@ -14,6 +13,7 @@ from local_procrustes.robots import (
     planar_2link,
 )
 from local_procrustes.robots.calibration import _flip
+from local_procrustes.robots.urdf_export import urdf_text
 
 # The model is exact to round-off; a fit to noise-free poses converges to it.
 EXACT = 1e-9

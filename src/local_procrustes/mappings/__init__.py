@@ -17,10 +17,10 @@ from .._mapping import (
     mapping_names,
     mapping_summary,
 )
+from ..robots.urdf_export import ChainNames, chain_joint_names, export_urdf
 from .auto import DEFAULT_CANDIDATES, AutoMapping
 from .chain import ChainMapping
 from .gp import GPSupport, LocalGPMapping, fit_hyperparameters
-from .urdf_export import ChainNames, chain_joint_names, export_urdf
 
 __all__ = [
     "DEFAULT_CANDIDATES",

@@ -38,8 +38,8 @@ from .._serialization import jsonable, write_model
 from .._validation import check_choice, check_real
 from ..robots import KinematicChain, from_urdf, load_description
 from ..robots.calibration import ProductOfExponentials, calibrate_chain
+from ..robots.urdf_export import chain_joint_names, export_urdf
 from .gp import GPSupport, LocalGPMapping
-from .urdf_export import chain_joint_names, export_urdf
 
 __all__ = ["ChainMapping"]
 

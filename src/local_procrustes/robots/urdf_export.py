@@ -23,7 +23,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .._serialization import atomic_write_bytes
-from ..robots import KinematicChain
+from .chain import KinematicChain
+from .descriptions import description_urdf
 
 __all__ = ["ChainNames", "chain_joint_names", "export_urdf", "urdf_text"]
 
@@ -43,8 +44,6 @@ class ChainNames(NamedTuple):
 
 def _description_entry(name: str) -> tuple[str, str, str]:
     """(URDF path, base link, tip link) of a named description of :func:`load_description`."""
-    from ..robots.descriptions import description_urdf
-
     return description_urdf(name)
 
 
