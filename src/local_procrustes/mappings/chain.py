@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from .._mapping import MappingEstimator, nested_state, register_mapping, restore_nested
@@ -39,7 +38,7 @@ from .._validation import check_choice, check_real
 from ..robots import KinematicChain, from_urdf, load_description
 from ..robots.calibration import ProductOfExponentials, calibrate_chain
 from ..robots.urdf_export import chain_joint_names, export_urdf
-from .gp import GPSupport, LocalGPMapping
+from .gp import GPSupport, LocalGPMapping, nearest_distance
 
 __all__ = ["ChainMapping"]
 
@@ -316,15 +315,7 @@ class ChainMapping(MappingEstimator):
 
     # -- support --------------------------------------------------------------------------------
     def _nearest(self, Z: np.ndarray, exclude_self: bool = False) -> np.ndarray:
-        tree = getattr(self, "_tree_cache", None)
-        if tree is None or tree.n != self.train_joints_.shape[0]:
-            tree = cKDTree(self.train_joints_)
-            self._tree_cache = tree
-        if exclude_self:
-            if tree.n < 2:
-                return np.zeros(Z.shape[0])
-            return tree.query(Z, k=2)[0][:, 1]
-        return tree.query(Z, k=1)[0]
+        return nearest_distance(self, self.train_joints_, Z, exclude_self)
 
     def support(self, X_source) -> GPSupport:
         """How close each row's joints are to the training configurations.

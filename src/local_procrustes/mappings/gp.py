@@ -373,20 +373,8 @@ class LocalGPMapping(MappingEstimator):
         return out
 
     # -- support -------------------------------------------------------------------------------
-    def _tree(self) -> cKDTree:
-        tree = getattr(self, "_tree_cache", None)
-        if tree is None or tree.n != self.train_inputs_.shape[0]:
-            tree = cKDTree(self.train_inputs_)
-            self._tree_cache = tree
-        return tree
-
     def _nearest_distance(self, Z: np.ndarray, exclude_self: bool = False) -> np.ndarray:
-        tree = self._tree()
-        if exclude_self:
-            if tree.n < 2:
-                return np.zeros(Z.shape[0])
-            return tree.query(Z, k=2)[0][:, 1]
-        return tree.query(Z, k=1)[0]
+        return nearest_distance(self, self.train_inputs_, Z, exclude_self)
 
     def support(self, X_source) -> GPSupport:
         """How close each row is to the training pairs (see :class:`GPSupport`).
@@ -501,6 +489,25 @@ for _name, _base, _what in (
 def _solve_kernel(K: np.ndarray, Y: np.ndarray, noise: float, amplitude: float) -> np.ndarray:
     """``(K + (noise + jitter) I)⁻¹ Y``, the jitter relative to the amplitude (the GP core's)."""
     return solve_jittered(K, Y, noise, RELATIVE_JITTER * amplitude)
+
+
+def nearest_distance(
+    owner, points: np.ndarray, Z: np.ndarray, exclude_self: bool = False
+) -> np.ndarray:
+    """Distance from each row of `Z` to its nearest row of `points` (the support scores).
+
+    The k-d tree of `points` is built once and cached on `owner` (a fitted estimator);
+    with `exclude_self` (`Z` is `points`), the distance to the nearest *other* row.
+    """
+    tree = getattr(owner, "_tree_cache", None)
+    if tree is None or tree.n != points.shape[0]:
+        tree = cKDTree(points)
+        owner._tree_cache = tree
+    if exclude_self:
+        if tree.n < 2:
+            return np.zeros(Z.shape[0])
+        return tree.query(Z, k=2)[0][:, 1]
+    return tree.query(Z, k=1)[0]
 
 
 def _check_kernel(kernel, d: int | None = None) -> tuple[float, np.ndarray, float]:
