@@ -18,6 +18,15 @@ skips the (pair, seed) already there.
     .venv/bin/python bench/bench_identified.py --runs 5                      # identified only
     .venv/bin/python bench/bench_identified.py --runs 5 --learners identified,identified_gp \\
         --mappings pa --row-kinds residual --out /tmp/bench_identified_gp.jsonl
+    .venv/bin/python bench/bench_identified.py --priors --runs 10     # the payload's own weight
+
+``--priors`` measures the prior's weighting on the study's own rows (N = 100 and 400, the
+same seeds and reference paths): the payload's own weight (the default) against one weight
+for every body (``payload=False``) and against identifying the last body alone
+(``bodies=[-1]``: the description trusted outright), with the description as the study's
+simulator has it (its bodies are the truth's but for the payload) and with every body but
+the last scaled by a factor drawn uniformly in ``1 +- --prior-error`` (a description whose
+masses and inertias are that far off; scaling a whole body keeps it physically consistent).
 """
 
 from __future__ import annotations
@@ -141,6 +150,59 @@ def _best_median(nmse, pair, n, keep):
     return best, cells[best]
 
 
+def _priors(args) -> None:
+    """The prior's weighting against the description's error (see the module)."""
+    from local_procrustes.control import simulate_tracking
+    from local_procrustes.excitation import split_rows
+    from local_procrustes.experiments import dynamics
+    from local_procrustes.experiments._common import sub_seeds
+    from local_procrustes.models.identified import IdentifiedDynamics
+
+    config = dynamics.SCALES["paper"]
+    variants = {
+        "payload weight (default)": {},
+        "one weight": {"payload": False},
+        "last body alone": {"bodies": [-1]},
+    }
+    cells = defaultdict(list)
+    for seed in range(args.runs):
+        pair_seeds = dict(zip(dynamics.PAIRS, sub_seeds(seed, len(dynamics.PAIRS)), strict=True))
+        for pair in args.pairs.split(","):
+            d = dynamics._pair_data(pair, config, pair_seeds[pair])
+            nt = d.target.n_joints
+            ref, _ = dynamics._feasible_reference(config, d.target, d.scale, d.seeds[1])
+            nominal = IdentifiedDynamics(d.target.name).nominal_parameters().reshape(-1, 10)
+            factors = np.random.default_rng([seed, 26]).uniform(
+                1 - args.prior_error, 1 + args.prior_error, len(nominal)
+            )
+            factors[-1] = 1.0
+            priors = {"right": None, f"+-{args.prior_error:g}": (nominal * factors[:, None])}
+            for n in (100, 400):
+                X, T = split_rows(d.Zt_pool[d.perm[:n]], nt)
+                for prior_name, prior in priors.items():
+                    for name, kw in variants.items():
+                        prior_kw = {} if prior is None else {"prior": prior.reshape(-1)}
+                        model = IdentifiedDynamics(
+                            d.target.name, random_state=d.seeds[6], **kw, **prior_kw
+                        ).fit(X, T)
+                        nmse = float(np.max(dynamics._nmse(model.predict(d.X_test), d.T_test)))
+                        cells[(pair, prior_name, name, n, "nmse")].append(nmse)
+                        if n == 400:
+                            track = simulate_tracking(d.target, ref, model).joint_rmse
+                            cells[(pair, prior_name, name, n, "track")].append(track)
+            print(f"# {pair} seed {seed}", flush=True)
+    print(f"\nworst-joint nMSE at N = 100 / 400 and closed loop at N = 400 (rad), median "
+          f"[min, max] over {args.runs} runs")
+    print("\n| pair | description | prior weighting | nMSE N = 100 | nMSE N = 400 | closed loop |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for key in sorted({k[:3] for k in cells}):
+        pair, prior_name, name = key
+        print(
+            f"| {pair} | {prior_name} | {name} | {_stats(cells[(*key, 100, 'nmse')])} | "
+            f"{_stats(cells[(*key, 400, 'nmse')])} | {_stats(cells[(*key, 400, 'track')])} |"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
@@ -150,7 +212,12 @@ def main() -> None:
     parser.add_argument("--row-kinds", default="residual")
     parser.add_argument("--sizes", default="50,100,200,400")
     parser.add_argument("--out", default="/tmp/bench_identified.jsonl")
+    parser.add_argument("--priors", action="store_true", help="the prior's weighting (module)")
+    parser.add_argument("--prior-error", type=float, default=0.2)
     args = parser.parse_args()
+    if args.priors:
+        _priors(args)
+        return
     _tables(_rows(args))
 
 

@@ -146,7 +146,10 @@ def test_source_prior_and_refusals(ur5, tmp_path, capsys):
     )  # fmt: skip
     assert code == 0
     line = capsys.readouterr().out.strip().splitlines()[-1]
-    assert "3-fold RMSE" in line and "your 2000 rows alone" in line
+    # Either verdict is right here (the UR3's prior against the UR5's own description):
+    # the line gives both errors and says which model it saved.
+    assert "3-fold RMSE" in line and "with transfer vs" in line and " alone" in line
+    assert ("saved the model with transfer" in line) != ("saved the model of your own" in line)
     assert TargetModel.load(out).predict(np.zeros((2, 18))).shape == (2, 6)
 
     # Refusals: no description, a log without efforts, gp without its pairs.

@@ -1,19 +1,11 @@
 """The identified inverse-dynamics model: recovery, payload, physical consistency, contract."""
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from local_procrustes.models.identified import (
-    IdentifiedDynamics,
-    _params_of_theta,
-    _project,
-    _theta_of_pseudo,
-    is_consistent,
-    pseudo_inertia,
-)
+from local_procrustes.models.identified import IdentifiedDynamics, is_consistent, pseudo_inertia
 from local_procrustes.robots.dynamics import ArmDynamics, UnmodelledEffects, typical_effects
 
 EPS = np.finfo(np.float64).eps
@@ -103,51 +95,18 @@ def test_every_fit_is_physically_consistent(name):
     assert any(projected)  # the projection path was exercised, not only the easy one
 
 
-def test_pseudo_inertia_is_pinocchios():
-    arm = ArmDynamics("panda")
-    for j in range(1, arm.model_nominal.njoints):
-        p = arm.model_nominal.inertias[j].toDynamicParameters()
-        expected = pin.PseudoInertia.FromDynamicParameters(p).toMatrix()
-        np.testing.assert_allclose(pseudo_inertia(p)[0], expected, rtol=0, atol=4 * EPS * p[0])
-
-
-def test_log_cholesky_round_trip_and_jacobian():
-    arm = ArmDynamics("ur5")
-    params = np.concatenate(
-        [arm.model_nominal.inertias[j].toDynamicParameters() for j in range(1, 7)]
-    )
-    theta = _theta_of_pseudo(pseudo_inertia(params))
-    back, jac = _params_of_theta(theta.reshape(-1))
-    np.testing.assert_allclose(back.reshape(-1), params, rtol=1e-12, atol=1e-14)
-    # Central differences: error O(h²) with h = 1e-6 -> ~1e-12 relative to |dp/dtheta|.
-    h = 1e-6
-    for k in range(10):
-        step = np.zeros_like(theta)
-        step[:, k] = h
-        plus = _params_of_theta((theta + step).reshape(-1))[0]
-        minus = _params_of_theta((theta - step).reshape(-1))[0]
-        np.testing.assert_allclose((plus - minus) / (2 * h), jac[:, :, k], atol=1e-7)
-
-
-def test_projection_makes_any_parameters_consistent():
-    rng = np.random.default_rng(0)
-    bad = rng.normal(size=60)
-    assert not np.all(is_consistent(bad))
-    assert np.all(is_consistent(_project(bad)))
-    good = IdentifiedDynamics("ur5").nominal_parameters()
-    # A consistent body is a fixed point (its eigenvalues are above the floor).
-    np.testing.assert_allclose(_project(good), good, rtol=1e-10, atol=1e-14)
-
-
 def test_prior_from_another_robot_and_save_load(tmp_path, ur10):
     X = _states(ur10, 30, 7)
     T = _torques(ur10, X)
     prior = IdentifiedDynamics("ur10").nominal_parameters() * 1.1  # consistent (scaled)
     model = IdentifiedDynamics("ur10", prior=prior, random_state=0).fit(X, T)
-    assert model.cv_errors_.shape == (21,) and model.alpha_ in np.logspace(-8, 2, 21)
+    grid = np.logspace(-8, 6, 29)
+    assert model.cv_errors_.shape == (29, 29)
+    assert model.alpha_ in grid and model.payload_alpha_ in grid
     model.save(tmp_path / "id.npz")
     back = IdentifiedDynamics.load(tmp_path / "id.npz")
     np.testing.assert_array_equal(back.predict(X), model.predict(X))
+    assert back.payload_alpha_ == model.payload_alpha_
     assert back.get_params() == model.get_params() | {"prior": list(prior)}
 
 
@@ -259,9 +218,83 @@ def test_a_consistent_optimum_on_the_boundary_is_kept(ur10):
     traj = fourier_excitation(ur10, duration=5, rate=20, half_width=0.3, random_state=0)
     X = np.hstack([traj.q, traj.qd, traj.qdd])
     T = ur10.inverse_dynamics(traj.q, traj.qd, traj.qdd)
-    model = IdentifiedDynamics("ur10", random_state=0).fit(X, T)
+    # One weight for every body: with the payload's own weight the folds trust the
+    # description's inner bodies and the ridge solution stays consistent.
+    model = IdentifiedDynamics("ur10", payload=False, random_state=0).fit(X, T)
     assert model.projected_
     assert np.all(is_consistent(model.parameters_))
     # Eigenvalue floors of 1e-6 relative move each body's torques by ~1e-6 of its share:
     # 1e-5 of the largest torque leaves a 10x margin (measured 9e-8).
     assert np.abs(model.predict(X) - T).max() < 1e-5 * np.abs(T).max()
+
+
+def _noisy_rows(arm, n, seed):
+    X = _states(arm, n, seed)
+    return X, _torques(arm, X) + np.random.default_rng(seed).normal(0, 0.3, (n, arm.n_joints))
+
+
+def test_payload_weight_is_a_second_ridge_group(ur10):
+    """The last body's own weight is only a second ridge group: both weights equal give the
+    one-weight fit exactly, and an overwhelming weight on the other bodies pins them to the
+    prior, as identifying the last body alone does (a ridge of 1e12 against equations of unit
+    scale moves a pinned direction by ~1e-12 relative). The torques' noise (0.01 N m) keeps
+    both ridge solutions consistent, so neither goes through the iterative refinement, whose
+    stopping point depends on which variables it carries."""
+    X = _states(ur10, 80, 11)
+    T = _torques(ur10, X) + np.random.default_rng(1).normal(0, 0.01, (80, 6))
+    one = IdentifiedDynamics("ur10", payload=False, alpha=1e-2).fit(X, T)
+    two = IdentifiedDynamics("ur10", alpha=1e-2, payload_alpha=1e-2).fit(X, T)
+    np.testing.assert_allclose(two.parameters_, one.parameters_, rtol=1e-12, atol=1e-12)
+    assert two.cv_errors_.size == 0 and (two.alpha_, two.payload_alpha_) == (1e-2, 1e-2)
+    pinned = IdentifiedDynamics("ur10", alpha=1e12, payload_alpha=1e-6).fit(X, T)
+    last = IdentifiedDynamics("ur10", bodies=[-1], alpha=1e-6).fit(X, T)
+    assert not pinned.projected_ and not last.projected_
+    nominal = IdentifiedDynamics("ur10").nominal_parameters()
+    np.testing.assert_allclose(pinned.parameters_[:-10], nominal[:-10], rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(pinned.parameters_, last.parameters_, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(pinned.predict(X), last.predict(X), rtol=1e-6, atol=1e-6)
+
+
+def test_payload_and_body_weights_by_cross_validation(ur10):
+    """Both weights searched: the (n, n) errors of the grid's pairs, the pair at their
+    minimum; one weight given: the other's errors; payload=False: one weight for all. The
+    batched solve of the folds equals solving each weight pair on its own."""
+    from local_procrustes.models.identified import _ridge_solve
+
+    X, T = _noisy_rows(ur10, 60, 12)
+    grid = [1e-6, 1e-2, 1e2, 1e6]
+    both = IdentifiedDynamics("ur10", alphas=grid, cv=3, random_state=0).fit(X, T)
+    assert both.cv_errors_.shape == (4, 4)
+    i, j = np.unravel_index(np.argmin(both.cv_errors_), (4, 4))
+    assert (both.alpha_, both.payload_alpha_) == (grid[i], grid[j])
+    given = IdentifiedDynamics("ur10", alphas=grid, cv=3, payload_alpha=grid[j], random_state=0)
+    np.testing.assert_allclose(given.fit(X, T).cv_errors_, both.cv_errors_[:, j], rtol=1e-9)
+    one = IdentifiedDynamics("ur10", alphas=grid, cv=3, payload=False, random_state=0).fit(X, T)
+    assert one.cv_errors_.shape == (4,) and one.payload_alpha_ == one.alpha_
+    np.testing.assert_allclose(one.cv_errors_, np.diag(both.cv_errors_), rtol=1e-9)
+
+    # The batched folds against one solve per fold and weight (ridge shapes all ones).
+    rng = np.random.default_rng(3)
+    A, b = rng.normal(size=(30, 2, 5)), rng.normal(size=(30, 2))
+    pens = [np.r_[1.0, 1.0, 0, 0, 0], np.r_[0, 0, 1.0, 1.0, 0]]
+    fixed = np.r_[0, 0, 0, 0, 1e-8]
+    est = IdentifiedDynamics("ur10", cv=3, random_state=0)
+    got = est._cross_validate(A, b, pens, [grid, grid], fixed)
+    folds = np.array_split(np.random.RandomState(0).permutation(30), 3)
+    want = np.zeros((4, 4))
+    for test in folds:
+        train = np.setdiff1d(np.arange(30), test)
+        At, bt = A[train].reshape(-1, 5), b[train].reshape(-1)
+        for a, wa in enumerate(grid):
+            for c, wc in enumerate(grid):
+                d = _ridge_solve(At.T @ At, At.T @ bt, wa * pens[0] + wc * pens[1] + fixed)
+                want[a, c] += np.sum((A[test].reshape(-1, 5) @ d - b[test].reshape(-1)) ** 2)
+    np.testing.assert_allclose(got, want / 60, rtol=1e-9)
+
+
+def test_payload_parameter_errors(ur10):
+    X, T = _noisy_rows(ur10, 20, 13)
+    with pytest.raises(TypeError, match="payload must be a bool"):
+        IdentifiedDynamics("ur10", payload="yes").fit(X, T)
+    with pytest.raises(ValueError, match="payload_alpha"):
+        IdentifiedDynamics("ur10", payload_alpha=-1.0).fit(X, T)

@@ -30,6 +30,19 @@ identify (the unidentifiable combinations of Gautier's base parameters, e.g.
 a first link's mass) stay at the prior. The prior's weight ``alpha`` is chosen
 by K-fold cross-validation over a grid (the folds' summed nMSE).
 
+A payload on the tip changes only the last body's parameters, so the last body
+gets its own weight (``payload_alpha``; ``payload=False``: one weight for all):
+the two are chosen together by cross-validation over the grid's pairs. Where the
+description's other bodies are right, the data then choose to trust them and
+identify only the load, friction and armature, about 28 unknowns of a six-joint
+arm's 96 (on 400 noisy samples of the dynamics study's UR3 -> UR10 pair, median
+of 10 runs: worst-joint nMSE 2.2e-4 -> 1.6e-4, closed loop 5.0e-4 -> 3.9e-4 rad;
+BENCHMARKS.md, "Dynamics"); where they are wrong (every other body's mass and
+inertia off by up to 20 %), the folds choose a weak prior for them too and the
+fit is no worse than with one weight. The grid runs to 1e6: in these units the data's weight is the
+number of equations, ``n_samples x n_joints`` (2 400 at N = 400), so a
+weight of 1e2 does not yet make the prior dominate.
+
 Physical consistency (Wensing, Kim & Slotine 2017): every body's pseudo-inertia
 
     J = [[½ tr(I) 1 - I, h], [hᵀ, m]]      (h = m c)
@@ -43,12 +56,11 @@ triangular of positive diagonal, where every parameter vector is consistent:
 so every fit's parameters are (checked at the end; :func:`is_consistent`). An
 optimum on the boundary (a body the data want singular, which log-Cholesky
 reaches only in the limit, where ``U Uᵀ`` rounds to semidefinite) has its
-eigenvalues floored like the projection's, not discarded.
+eigenvalues floored like the projection's, not discarded. The pseudo-inertia and
+the chart are in :mod:`local_procrustes.models._inertia`.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from scipy import linalg
@@ -61,129 +73,22 @@ from .._serialization import SerializableMixin
 from .._threads import limit_threads
 from .._validation import as_2d_float, check_int, check_n_features, check_paired, check_real
 from ..robots.dynamics import ArmDynamics
+from ._inertia import N_BODY as _N_BODY
+from ._inertia import (
+    is_consistent,
+    params_of_theta,
+    project,
+    pseudo_inertia,
+    theta_of_pseudo,
+)
 
 __all__ = ["IdentifiedDynamics", "is_consistent", "pseudo_inertia"]
 
-_N_BODY = 10
-_ALPHAS = tuple(float(a) for a in np.logspace(-8, 2, 21))
-"""Default grid of prior weights: 1e-8 (the data alone) to 1e2 (the prior dominates)."""
+_ALPHAS = tuple(float(a) for a in np.logspace(-8, 6, 29))
+"""Default grid of prior weights: 1e-8 (the data alone) to 1e6 (the prior dominates up to
+about 1e5 equations; see the module)."""
 _FRICTION_RIDGE = 1e-8
 """Relative ridge of friction and armature towards their priors (only for a well-posed solve)."""
-_EIG_FLOOR = 1e-6
-"""Smallest eigenvalue of a projected pseudo-inertia, relative to its largest."""
-
-
-def pseudo_inertia(params: np.ndarray) -> np.ndarray:
-    """The 4x4 pseudo-inertias ``[[Σ, h], [hᵀ, m]]`` of bodies' parameters, shape (n, 4, 4).
-
-    ``Σ = ½ tr(I) 1 - I`` (the second moment of the mass distribution) for
-    ``I`` the rotational inertia about the frame's origin.
-    """
-    P = np.asarray(params, dtype=np.float64).reshape(-1, _N_BODY)
-    m, h = P[:, 0], P[:, 1:4]
-    ixx, ixy, iyy, ixz, iyz, izz = P[:, 4:].T
-    inertia = np.stack(
-        [
-            np.stack([ixx, ixy, ixz], -1),
-            np.stack([ixy, iyy, iyz], -1),
-            np.stack([ixz, iyz, izz], -1),
-        ],
-        -2,
-    )
-    trace = ixx + iyy + izz
-    J = np.zeros((len(P), 4, 4))
-    J[:, :3, :3] = 0.5 * trace[:, None, None] * np.eye(3) - inertia
-    J[:, :3, 3] = J[:, 3, :3] = h
-    J[:, 3, 3] = m
-    return J
-
-
-def _params_of_pseudo(J: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`pseudo_inertia` (the map is linear): shape (n, 10)."""
-    sigma = J[..., :3, :3]
-    inertia = np.trace(sigma, axis1=-2, axis2=-1)[..., None, None] * np.eye(3) - sigma
-    return np.stack(
-        [
-            J[..., 3, 3],
-            J[..., 0, 3],
-            J[..., 1, 3],
-            J[..., 2, 3],
-            inertia[..., 0, 0],
-            inertia[..., 0, 1],
-            inertia[..., 1, 1],
-            inertia[..., 0, 2],
-            inertia[..., 1, 2],
-            inertia[..., 2, 2],
-        ],
-        -1,
-    )
-
-
-def is_consistent(params: np.ndarray, *, rtol: float = 0.0) -> np.ndarray:
-    """Per body: whether its pseudo-inertia is positive definite (eigenvalues > rtol · largest)."""
-    eig = np.linalg.eigvalsh(pseudo_inertia(params))
-    return eig[:, 0] > rtol * np.abs(eig).max(axis=1)
-
-
-# -- log-Cholesky parametrisation (Rucker & Wensing 2022) -------------------------------------
-# theta = [alpha, d1, d2, d3, s12, s23, s13, t1, t2, t3];
-# U = e^alpha [[e^d1, s12, s13, t1], [0, e^d2, s23, t2], [0, 0, e^d3, t3], [0, 0, 0, 1]].
-_OFF = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
-
-
-def _u_of_theta(theta: np.ndarray) -> np.ndarray:
-    T = theta.reshape(-1, _N_BODY)
-    U = np.zeros((len(T), 4, 4))
-    # Clipped exponents: e^±40 is far outside any arm's masses and lengths, and a trial step
-    # of the optimiser must not overflow.
-    for i in range(3):
-        U[:, i, i] = np.exp(np.clip(T[:, 1 + i], -40.0, 40.0))
-    U[:, 3, 3] = 1.0
-    for k, (i, j) in enumerate(_OFF):
-        U[:, i, j] = T[:, 4 + k]
-    return U * np.exp(np.clip(T[:, :1], -40.0, 40.0))[:, :, None]
-
-
-def _theta_of_pseudo(J: np.ndarray) -> np.ndarray:
-    """``theta`` with ``U(theta) U(theta)ᵀ = J`` for positive-definite `J`, shape (n, 10)."""
-    flip = np.eye(4)[::-1]
-    out = np.empty((len(J), _N_BODY))
-    for b, Jb in enumerate(J):
-        # An upper Cholesky factor (J = U Uᵀ) is the flipped lower factor of the flipped J.
-        U = flip @ np.linalg.cholesky(flip @ Jb @ flip) @ flip
-        scale = U[3, 3]
-        V = U / scale
-        out[b, 0] = math.log(scale)
-        out[b, 1:4] = np.log(np.diag(V)[:3])
-        out[b, 4:] = [V[i, j] for i, j in _OFF]
-    return out
-
-
-def _params_of_theta(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bodies' parameters (n, 10) and their Jacobian in theta (n, 10, 10)."""
-    U = _u_of_theta(theta)
-    T = theta.reshape(-1, _N_BODY)
-    n = len(T)
-    dU = np.zeros((n, _N_BODY, 4, 4))
-    dU[:, 0] = U
-    scale = np.exp(np.clip(T[:, 0], -40.0, 40.0))
-    for i in range(3):
-        dU[:, 1 + i, i, i] = U[:, i, i]
-    for k, (i, j) in enumerate(_OFF):
-        dU[:, 4 + k, i, j] = scale
-    J = U @ np.swapaxes(U, -1, -2)
-    Ut = np.swapaxes(U, -1, -2)[:, None]
-    dJ = dU @ Ut + np.swapaxes(dU @ Ut, -1, -2)
-    return _params_of_pseudo(J), np.swapaxes(_params_of_pseudo(dJ), -1, -2)
-
-
-def _project(params: np.ndarray) -> np.ndarray:
-    """The nearest consistent parameters body by body: pseudo-inertia eigenvalues floored."""
-    J = pseudo_inertia(params)
-    w, V = np.linalg.eigh(J)
-    floor = _EIG_FLOOR * np.maximum(np.abs(w).max(axis=1, keepdims=True), 1e-12)
-    w = np.maximum(w, floor)
-    return _params_of_pseudo((V * w[:, None, :]) @ np.swapaxes(V, -1, -2)).reshape(-1)
 
 
 def _joint_weights(tau: np.ndarray) -> np.ndarray:
@@ -212,8 +117,16 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
     alpha : float, optional
         The prior's weight (dimensionless, see the module); None: chosen from
         `alphas` by `cv`-fold cross-validation.
+    payload : bool, default=True
+        Give the last body's prior its own weight, `payload_alpha` (a payload
+        changes only that body; see the module). False: `alpha` for every body.
+        Without effect when the last body is not identified or is the only one.
+    payload_alpha : float, optional
+        The last body's prior weight when `payload`; None: chosen from `alphas`
+        by cross-validation, jointly with `alpha` when that is None too.
     alphas : sequence of float, optional
-        The grid of `alpha` (default 21 values log-spaced over 1e-8..1e2).
+        The grid of `alpha` and `payload_alpha` (default 29 values log-spaced
+        over 1e-8..1e6).
     cv : int, default=5
         Folds of the cross-validation (samples, not equations, are split).
     cv_shuffle : bool, default=True
@@ -237,9 +150,14 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
     viscous_, coulomb_, armature_ : ndarray of shape (n_joints,)
         Friction and rotor inertia (zero when not identified); non-negative.
     alpha_ : float
-        The prior weight used.
-    cv_errors_ : ndarray of shape (n_alphas,)
-        Cross-validated mean nMSE per grid value (empty when `alpha` is given).
+        The prior weight used (of every body but the last when `payload`).
+    payload_alpha_ : float
+        The last body's prior weight used (``alpha_`` without a payload group).
+    cv_errors_ : ndarray
+        Cross-validated mean nMSE per grid value: shape (n_alphas,) for one
+        weight, (n_alphas, n_alphas) (``alpha`` by ``payload_alpha``) for two,
+        (n_alphas,) of the one searched when the other is given, empty when
+        nothing was searched.
     projected_ : bool
         Whether the ridge solution broke physical consistency and was projected.
     n_features_in_ : int
@@ -255,6 +173,8 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
         bodies=None,
         alpha: float | None = None,
         alphas=None,
+        payload: bool = True,
+        payload_alpha: float | None = None,
         cv: int = 5,
         cv_shuffle: bool = True,
         friction: bool = True,
@@ -267,6 +187,8 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
         self.bodies = bodies
         self.alpha = alpha
         self.alphas = alphas
+        self.payload = payload
+        self.payload_alpha = payload_alpha
         self.cv = cv
         self.cv_shuffle = cv_shuffle
         self.friction = friction
@@ -352,6 +274,10 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
             bodies = np.unique(raw % n_bodies)
         if self.alpha is not None:
             check_real(self.alpha, "alpha", low=0.0)
+        if self.payload_alpha is not None:
+            check_real(self.payload_alpha, "payload_alpha", low=0.0)
+        if not isinstance(self.payload, (bool, np.bool_)):
+            raise TypeError(f"payload must be a bool; got {self.payload!r}.")
         alphas = _ALPHAS if self.alphas is None else self.alphas
         alphas = np.asarray(alphas, dtype=np.float64).reshape(-1)
         if alphas.size == 0 or not np.all(np.isfinite(alphas)) or np.any(alphas < 0):
@@ -417,19 +343,22 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
         A_free = Aw[:, :, free]
         c2 = np.mean(A_free.reshape(-1, free.size) ** 2, axis=0)
         c2 = np.maximum(c2, 1e-12 * max(float(c2.max()), 1e-300))
-        penalty_shape = np.where(is_inertial, c2, _FRICTION_RIDGE * c2)
-        rb_penalty = np.where(is_inertial, c2, 0.0)
+        # The ridge's groups: the bodies, the last body apart when it carries a payload
+        # group, friction and armature (a fixed tiny ridge).
+        last = is_inertial & (free // _N_BODY == model.njoints - 2)
+        grouped = bool(self.payload) and last.any() and bool((is_inertial & ~last).any())
+        if not grouped:
+            last = np.zeros_like(last)
+        bodies_penalty = np.where(is_inertial & ~last, c2, 0.0)
+        payload_penalty = np.where(last, c2, 0.0)
+        fixed = np.where(is_inertial, 0.0, _FRICTION_RIDGE * c2)
 
-        if self.alpha is None:
-            errors = self._cross_validate(A_free, bw, penalty_shape, rb_penalty, alphas)
-            self.cv_errors_ = errors
-            alpha = float(alphas[int(np.argmin(errors))])
-        else:
-            self.cv_errors_ = np.empty(0)
-            alpha = float(self.alpha)
+        alpha, payload_alpha, self.cv_errors_ = self._choose_weights(
+            A_free, bw, bodies_penalty, payload_penalty, fixed, alphas, grouped
+        )
         A2 = A_free.reshape(-1, free.size)
         b2 = bw.reshape(-1)
-        ridge = np.where(is_inertial, alpha * c2, _FRICTION_RIDGE * c2)
+        ridge = alpha * bodies_penalty + payload_alpha * payload_penalty + fixed
         delta = _ridge_solve(A2.T @ A2, A2.T @ b2, ridge)
         x = x0.copy()
         x[free] += delta
@@ -443,6 +372,7 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
                 "identification ended on physically inconsistent parameters"
             )
         self.alpha_ = alpha
+        self.payload_alpha_ = payload_alpha
         self.parameters_ = x[:n_rb].copy()
         extra = x[n_rb:]
         zeros = np.zeros(nj)
@@ -457,28 +387,70 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
     def _consistent(x: np.ndarray, n_rb: int, p_extra: int, rtol: float = 0.0) -> bool:
         return bool(np.all(is_consistent(x[:n_rb], rtol=rtol)) and np.all(x[n_rb:] >= 0))
 
-    def _cross_validate(self, A, b, penalty_shape, rb_penalty, alphas) -> np.ndarray:
+    def _choose_weights(self, A, b, bodies_penalty, payload_penalty, fixed, alphas, grouped):
+        """(alpha, payload_alpha, cv errors): the given weights, the others by CV."""
+        a_given, p_given = self.alpha is not None, self.payload_alpha is not None
+        if not grouped:
+            # One weight for every body (payload_alpha has no body of its own to weigh).
+            penalty = bodies_penalty + payload_penalty
+            if a_given:
+                return float(self.alpha), float(self.alpha), np.empty(0)
+            errors = self._cross_validate(A, b, [penalty], [alphas], fixed)
+            alpha = float(alphas[int(np.argmin(errors))])
+            return alpha, alpha, errors
+        if a_given and p_given:
+            return float(self.alpha), float(self.payload_alpha), np.empty(0)
+        if a_given or p_given:
+            # One weight given: the other's grid, the given one as a fixed ridge.
+            known = float(self.alpha) if a_given else float(self.payload_alpha)
+            searched = payload_penalty if a_given else bodies_penalty
+            other = bodies_penalty if a_given else payload_penalty
+            errors = self._cross_validate(A, b, [searched], [alphas], fixed + known * other)
+            found = float(alphas[int(np.argmin(errors))])
+            return (known, found, errors) if a_given else (found, known, errors)
+        errors = self._cross_validate(
+            A, b, [bodies_penalty, payload_penalty], [alphas, alphas], fixed
+        )
+        i, j = np.unravel_index(int(np.argmin(errors)), errors.shape)
+        return float(alphas[i]), float(alphas[j]), errors
+
+    def _cross_validate(self, A, b, penalties, grids, fixed) -> np.ndarray:
+        """Mean nMSE of the folds for every combination of the grids' weights.
+
+        ``penalties[g]`` is group ``g``'s ridge shape, weighted by ``grids[g]``; the
+        result has one axis per group. All combinations of a fold are solved in
+        one batched call (a 29 x 29 grid of ~96 unknowns: ~0.1 s a fold).
+        """
         n = len(A)
         k = min(self.cv, n)
         if self.cv_shuffle:
             folds = np.array_split(check_random_state(self.random_state).permutation(n), k)
         else:
             folds = np.array_split(np.arange(n), k)
-        errors = np.zeros(len(alphas))
+        mesh = np.meshgrid(*[np.asarray(g, dtype=np.float64) for g in grids], indexing="ij")
+        shape = mesh[0].shape
+        ridges = fixed + sum(w.reshape(-1, 1) * pen for w, pen in zip(mesh, penalties, strict=True))
+        errors = np.zeros(ridges.shape[0])
         p = A.shape[2]
         G_all = np.einsum("njp,njq->pq", A, A)
         r_all = np.einsum("njp,nj->p", A, b)
-        extra = penalty_shape * (rb_penalty == 0)  # friction's fixed ridge
+        diag = np.arange(p)
         for test in folds:
             At, bt = A[test], b[test]
             G = G_all - np.einsum("njp,njq->pq", At, At)
             r = r_all - np.einsum("njp,nj->p", At, bt)
             At2, bt2 = At.reshape(-1, p), bt.reshape(-1)
-            for i, alpha in enumerate(alphas):
-                delta = _ridge_solve(G, r, alpha * rb_penalty + extra)
+            for chunk in np.array_split(np.arange(len(ridges)), max(1, len(ridges) // 64)):
+                M = np.broadcast_to(G, (len(chunk), p, p)).copy()
+                M[:, diag, diag] += ridges[chunk]
+                try:
+                    delta = np.linalg.solve(M, np.broadcast_to(r, (len(chunk), p))[..., None])
+                    delta = delta[..., 0]
+                except np.linalg.LinAlgError:
+                    delta = np.stack([_ridge_solve(G, r, ridge) for ridge in ridges[chunk]])
                 # Equations are scaled by the joints' spreads: squared residuals are nMSE units.
-                errors[i] += float(np.sum((At2 @ delta - bt2) ** 2))
-        return errors / (n * A.shape[1])
+                errors[chunk] += np.sum((delta @ At2.T - bt2) ** 2, axis=1)
+        return (errors / (n * A.shape[1])).reshape(shape)
 
     def _refine(self, x, x0, free, A2, b2, ridge, n_rb, nj):
         """The ridge objective in log-Cholesky parameters, from the projected solution."""
@@ -489,16 +461,16 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
         Qm, A2 = np.linalg.qr(A2)
         b2 = Qm.T @ b2
         start = x.copy()
-        start[:n_rb] = _project(x[:n_rb])
+        start[:n_rb] = project(x[:n_rb])
         start[n_rb:] = np.maximum(x[n_rb:], 0.0)
-        theta0 = _theta_of_pseudo(pseudo_inertia(start[:n_rb])[bodies]).reshape(-1)
+        theta0 = theta_of_pseudo(pseudo_inertia(start[:n_rb])[bodies]).reshape(-1)
         # Columns of the free parameters in A2's order (free = bodies' tens, then extras).
         n_theta = theta0.size
         sqrt_ridge = np.sqrt(ridge)
         x0_free = x0[free]
 
         def unpack(z):
-            params, dparams = _params_of_theta(z[:n_theta])
+            params, dparams = params_of_theta(z[:n_theta])
             xf = np.concatenate([params.reshape(-1), z[n_theta:]])
             return xf, dparams
 
@@ -535,7 +507,7 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
             # Floor its eigenvalues as the start's were: a move of ~1e-6 of the body's scale,
             # where returning the start would throw the whole search away.
             inertial = free[free < n_rb]
-            out[inertial] = _project(out[:n_rb])[inertial]
+            out[inertial] = project(out[:n_rb])[inertial]
         # The projected start is consistent by construction: keep it if the search did not
         # improve on it.
         start_cost = float(np.sum(residual(z0) ** 2))
@@ -610,6 +582,7 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
     def _get_state(self):
         state = {
             "alpha_": self.alpha_,
+            "payload_alpha_": self.payload_alpha_,
             "projected_": bool(self.projected_),
             "n_features_in_": int(self.n_features_in_),
             "n_outputs_": int(self.n_outputs_),
@@ -625,6 +598,8 @@ class IdentifiedDynamics(SerializableMixin, RegressorMixin, BaseEstimator):
 
     def _set_state(self, state, arrays):
         self.alpha_ = float(state["alpha_"])
+        # Files written before the payload group had one weight for every body.
+        self.payload_alpha_ = float(state.get("payload_alpha_", self.alpha_))
         self.projected_ = bool(state["projected_"])
         self.n_features_in_ = int(state["n_features_in_"])
         self.n_outputs_ = int(state["n_outputs_"])
