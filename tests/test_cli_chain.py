@@ -87,3 +87,33 @@ def test_five_pairs_of_nine_columns_are_refused_and_nothing_is_written(tables, c
     err = capsys.readouterr().err
     # An affine map from 9 columns has 10 unknowns a target column.
     assert "needs at least 10 pairs" in err and "got 5" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("method", ["chain", "auto"])
+def test_suggest_on_a_saved_chain_and_auto_chain_model(tables, tmp_path, method, capsys):
+    """``lpa suggest`` end to end: the calibrated chain's I-optimal picks (issue 24)."""
+    from local_procrustes.io import read_table
+    from local_procrustes.mappings import ChainMapping
+    from local_procrustes.mappings.selection import suggest
+
+    noisy = tmp_path / "noisy_ur10.csv"  # 0.5 mm on the positions: a calibration to improve
+    rows, _ = read_table(tables / "pairs_ur10.csv")
+    rows[:, 6:] += 5e-4 * np.random.default_rng(7).normal(size=(len(rows), 3))
+    write_table(noisy, rows, NAMES)
+    out = tmp_path / f"{method}.npz"
+    fit = ["fit", str(tables / "pairs_ur5.csv"), str(noisy), "--source-robot", "ur5", "-o"]
+    assert main([*fit, str(out), "--method", method]) == 0
+    capsys.readouterr()
+    candidates = tables / "test_ur5.csv"
+    assert main(["suggest", str(out), str(candidates), "-n", "5"]) == 0
+    printed = [int(v) for v in capsys.readouterr().out.split()]
+    model = load(out)
+    chain = model if method == "chain" else model.estimator_
+    assert isinstance(chain, ChainMapping)
+    X, _ = read_table(candidates)
+    assert printed == suggest(model, X, 5).tolist() and len(set(printed)) == 5
+    picks = tmp_path / "picks.csv"
+    assert main(["suggest", str(out), str(candidates), "-n", "3", "-o", str(picks)]) == 0
+    table, names = read_table(picks)
+    assert names[0] == "index" and table[:, 0].astype(int).tolist() == printed[:3]
+    np.testing.assert_array_equal(table[:, 1:], X[printed[:3]])

@@ -28,7 +28,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def _model(path: str):
-    """A saved mapping, or a target model of ``lpa learn`` (its GP's variance guides the pick)."""
+    """A saved mapping (a chain too), or a target model of ``lpa learn`` (its GP's variance)."""
     from ..io import load
     from ..models import TargetModel
 
@@ -53,8 +53,9 @@ def run(args: argparse.Namespace) -> int:
             X = source_rows_table(args, est, args.candidates, args.columns).rows
         else:
             X = read_source_rows(est, args.candidates, args.columns)
-        # Every mapping: the GP's variance (LocalGPMapping, AutoMapping's GP), PA's
-        # D-optimal design, LPA's own rule; TypeError (exit 2) for a model without one.
+        # Every mapping: the GP's variance (LocalGPMapping, AutoMapping's GP), the calibrated
+        # chain's I-optimal design (ChainMapping, AutoMapping's chain), PA's D-optimal design,
+        # LPA's own rule; TypeError (exit 2) for a model without one.
         idx = suggest(est, X, args.n)
         if args.output is not None:
             names = getattr(est, "source_columns_", None) or getattr(est, "input_names", None)
