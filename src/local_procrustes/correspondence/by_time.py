@@ -37,7 +37,6 @@ from __future__ import annotations
 from math import comb
 
 import numpy as np
-from scipy.signal import savgol_coeffs, savgol_filter
 
 from .._validation import as_2d_float, check_int, check_real
 from ._interpolation import NODES, coefficients, evaluate, roughness, stencil_start
@@ -145,6 +144,9 @@ def _auto_windows(X: np.ndarray) -> list[int]:
     best one for the alignment too. Columns differ: a column that barely moves (the
     height of a horizontal path) takes a long window at no cost in bias.
     """
+    # scipy.signal costs ~1.2 s to import; only smoothing needs it (not every `lpa` command).
+    from scipy.signal import savgol_coeffs, savgol_filter
+
     n, m = X.shape
     sigma = _noise_sigma(X)
     v = _motion_per_sample(X, sigma)
@@ -170,6 +172,8 @@ def _auto_windows(X: np.ndarray) -> list[int]:
 def _smooth_columns(X: np.ndarray, windows: list[int]) -> np.ndarray:
     if all(w == 1 for w in windows):
         return X
+    from scipy.signal import savgol_filter  # imported late: see _auto_windows
+
     out = X.copy()
     for c, w in enumerate(windows):
         if w > 1:

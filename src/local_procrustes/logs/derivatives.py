@@ -47,7 +47,6 @@ import warnings
 from dataclasses import replace
 
 import numpy as np
-from scipy.signal import savgol_coeffs, savgol_filter
 
 from ._log import JointLog
 from .ros import LogWarning
@@ -112,6 +111,8 @@ def noise_gain(window: float, period: float, order: int = DEFAULT_ORDER, deriv: 
 
     ``sqrt(sum_k c_k^2)`` of the filter's coefficients ``c`` (``delta`` = `period`).
     """
+    from scipy.signal import savgol_coeffs  # imported late: see savgol_derivatives
+
     n = window_samples(window, period, order)
     c = savgol_coeffs(n, order, deriv=deriv, delta=period, use="dot")
     return float(np.sqrt(np.sum(c**2)))
@@ -167,6 +168,10 @@ def savgol_derivatives(
             f"({int(np.count_nonzero(~np.isfinite(log.positions)))} values)."
         )
     keep = np.zeros(len(log), dtype=bool)
+    # scipy.signal costs ~1.2 s to import (its array-API backends); every `lpa` command
+    # imports this package to read logs, and only differentiating needs it.
+    from scipy.signal import savgol_filter
+
     vel = np.array(log.velocities, dtype=np.float64, copy=True)
     acc = np.full(log.positions.shape, np.nan)
     windows, dropped, short = [], 0, []
