@@ -51,6 +51,7 @@ def _speed(n_samples: int, repeats: int) -> None:
             goals=goals,
             home=home,
             radius=size["radius"],
+            width=size["width"],
             path_steps=size["path_steps"],
             home_steps=size["home_steps"],
             random_state=r,

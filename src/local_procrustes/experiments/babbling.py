@@ -15,7 +15,8 @@ joint limits not stated by the paper, chosen here as [-pi/2, 0] x [0.4, 2.9] x [
 gravity (``q2 + 0.15 cos(q1)``; no serial chain with the measured joints describes it);
 ``7dof``: xArm7 -> Panda (3-D positions) and ``ur``: UR5 -> UR10, both within +-0.6 rad of
 the target's home posture. Paths between goals take 25 steps on the 2-link arms and 3 on the
-others, returns home 10 and 5 (``Config.path_steps``, ``Config.home_steps``, measured).
+others, returns home 10 and 5 (``Config.path_steps``, ``Config.home_steps``, measured); the
+Panda's local maps have radius 0.06 m and width 2/3 (``Config.radius``, ``Config.width``).
 Samples are calls of the target's ``forward``.
 
 Methods: ``scratch`` (goal babbling alone), ``auto`` / ``lpa`` / ``pa`` (transfer with that
@@ -92,10 +93,24 @@ class Config:
     gp_max_train: int = 1000
     radius_planar: float = 0.05
     radius_spatial: float = 0.1
-    radius: tuple[tuple[str, float], ...] = (("7dof", 0.08),)
+    radius: tuple[tuple[str, float], ...] = (("7dof", 0.06),)
     """Per-setup radius of the local maps, overriding ``radius_planar`` / ``radius_spatial``.
-    Measured (3 seeds, scratch at 10 000 samples): Panda 0.826 / 0.872 / 0.886 / 0.849 with
-    0.06 / 0.07 / 0.08 / 0.1 m; UR10 0.829 / 0.858 with 0.08 / 0.1 m."""
+    Measured (3 seeds, scratch at 10 000 samples, width 0.5): Panda 0.826 / 0.872 / 0.886 /
+    0.849 with 0.06 / 0.07 / 0.08 / 0.1 m; UR10 0.829 / 0.858 with 0.08 / 0.1 m. The Panda's
+    0.06 goes with `width` 2/3 (the same Gaussian, sigma 0.04 m, maps 1.5 sigma apart): see
+    `width`."""
+    width: tuple[tuple[str, float], ...] = (("7dof", 2 / 3),)
+    """Per-setup width of the maps' Gaussian (``sigma = width * radius``; default 0.5).
+    On the Panda the kernel's sigma has its optimum at about 0.04 m (scratch at 10 000
+    samples, seeds 20-69: 0.921 / 0.933 / 0.916 with sigma 0.036 / 0.04 / 0.048 m at radius
+    0.06), but placing the maps 1.5 sigma apart instead of 2 sigma (radius 0.06 instead of
+    0.08 at the same sigma: neighbours overlap at activation 0.32 instead of 0.14, a smoother
+    blend, about 780 maps instead of 390) gains on every set of 10 seeds, 0.899 / 0.910 /
+    0.934 / 0.918 / 0.901 / 0.924 / 0.912 / 0.924 -> 0.932 / 0.936 / 0.934 / 0.929 / 0.924 /
+    0.927 / 0.934 / 0.937 (the bench's seeds, then ``lpa reproduce``'s runs 0-9, 10-19, ...,
+    60-69; chosen on runs 20-69). 1.25 sigma (radius 0.05): 0.934 on runs 20-69, with 50 %
+    more maps. Neutral elsewhere (runs 20-39): UR10 0.859 -> 0.855 (10 000 samples), 3-link
+    0.911 -> 0.914 (20 000), 2-link 0.985 -> 0.987 (4000), so only the Panda uses it."""
     path_steps: tuple[tuple[str, int], ...] = (
         ("2link", 25),
         ("2link_elastic", 25),
@@ -112,6 +127,12 @@ class Config:
     0.872 (3 / 3: 0.924, 2 / 5: 0.918, 5 / 5: 0.889); UR10 0.850 against 0.807; 3-link (20 000
     samples) 0.902 against 0.901 (0.792 against 0.757 at 4000)."""
     transfer_weight: float = 0.25
+    transfer_weights: tuple[tuple[str, float], ...] = (("7dof", 0.1),)
+    """Per-setup weight of the transferred samples, overriding `transfer_weight`. On the Panda
+    (with its maps above) the target's own samples must take over sooner: 0.90 reached at 4000
+    instead of 4500 samples with 0.1 instead of 0.25, on each of two sets of 10 seeds (runs
+    20-29 and 30-39; 0.5 / 1.0: 5500 / > 6000 on runs 20-29); confirmed on the bench's 10
+    seeds: 3000 instead of 3500 (scratch: 7500), final 0.984 against 0.985."""
     max_error: float = 0.005
 
 
@@ -200,9 +221,11 @@ def _sizes(config: Config, name: str) -> dict:
         "radius": dict(config.radius).get(
             name, config.radius_spatial if spatial else config.radius_planar
         ),
+        "width": dict(config.width).get(name, 0.5),
         "gp_every": config.gp_every * (4 if spatial else 1),
         "path_steps": dict(config.path_steps).get(name, 25),
         "home_steps": dict(config.home_steps).get(name, 10),
+        "transfer_weight": dict(config.transfer_weights).get(name, config.transfer_weight),
     }
 
 
@@ -283,6 +306,7 @@ def _babbler(goals, home, size, seed):
         goals=goals,
         home=home,
         radius=size["radius"],
+        width=size["width"],
         path_steps=size["path_steps"],
         home_steps=size["home_steps"],
         random_state=seed,
@@ -344,7 +368,7 @@ def _setup_rows(config: Config, name: str, seed: int) -> list[dict]:
                 src,
                 source,
                 mapping=method,
-                transfer_weight=config.transfer_weight,
+                transfer_weight=size["transfer_weight"],
                 max_error=config.max_error,
                 random_state=seeds[5],
             )
@@ -367,7 +391,9 @@ def _setup_rows(config: Config, name: str, seed: int) -> list[dict]:
         rows.extend(_random_init_rows(config, name, target, at_t, rows, X_test, size, seeds[5]))
     if "motor" in config.methods:
         rng = np.random.default_rng(seeds[2])
-        inv = LocalLinearInverse(radius=size["radius"], joint_limits=target.limits.tolist())
+        inv = LocalLinearInverse(
+            radius=size["radius"], width=size["width"], joint_limits=target.limits.tolist()
+        )
         for start in range(0, n, every):
             Q = target.sample(every, rng)
             inv.partial_fit(np.stack([target(q) for q in Q]), Q)
@@ -391,7 +417,7 @@ def _random_init_rows(config, name, target, at_t, rows, X_test, size, seed) -> l
     Xr = X_test[rng.permutation(X_test.shape[0])]
     Qr = target.sample(Xr.shape[0], rng)
     inv = LocalLinearInverse(**gb.inverse_.get_params())
-    inv.partial_fit(Xr, Qr, np.full(Xr.shape[0], float(config.transfer_weight)))
+    inv.partial_fit(Xr, Qr, np.full(Xr.shape[0], float(size["transfer_weight"])))
     gb.inverse_ = inv
     out.append(_row(name, "random", T, *reaching_scores(target, inv, X_test)))
 
