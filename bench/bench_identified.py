@@ -191,8 +191,10 @@ def _priors(args) -> None:
                             track = simulate_tracking(d.target, ref, model).joint_rmse
                             cells[(pair, prior_name, name, n, "track")].append(track)
             print(f"# {pair} seed {seed}", flush=True)
-    print(f"\nworst-joint nMSE at N = 100 / 400 and closed loop at N = 400 (rad), median "
-          f"[min, max] over {args.runs} runs")
+    print(
+        f"\nworst-joint nMSE at N = 100 / 400 and closed loop at N = 400 (rad), median "
+        f"[min, max] over {args.runs} runs"
+    )
     print("\n| pair | description | prior weighting | nMSE N = 100 | nMSE N = 400 | closed loop |")
     print("| --- | --- | --- | --- | --- | --- |")
     for key in sorted({k[:3] for k in cells}):
