@@ -9,6 +9,7 @@ from local_procrustes.robots import (
     KinematicChain,
     ProductOfExponentials,
     calibrate_chain,
+    home_posture,
     load_description,
     planar_2link,
 )
@@ -125,6 +126,24 @@ def test_a_joint_turning_the_other_way_is_found(ur5):
     assert cal.flipped == (2,)
     q_test = _sample(ur5, 100, 10)
     np.testing.assert_allclose(cal.chain.fk(q_test), truth.fk(q_test), atol=EXACT)
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_two_joints_turning_the_other_way_are_found_together(panda, seed):
+    """The xArm7's chain as the start of a Panda's, joints within +-0.6 rad of the Panda's
+    ready posture: its joints 5 and 6 turn the other way, and on these draws no single flip
+    halves the screening fit's cost (the search used to stop there, 22-24 mm left); the pair
+    does, and the fit is exact."""
+    home = np.array(home_posture("panda"))
+    lim = np.array(panda.limits)
+    box = np.column_stack([np.maximum(lim[:, 0], home - 0.6), np.minimum(lim[:, 1], home + 0.6)])
+    target, source = panda.with_limits(box), load_description("xarm7").with_limits(box)
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(box[:, 0], box[:, 1], (60, 7))
+    cal = calibrate_chain(source, q, target.fk(q))
+    assert set(cal.flipped) >= {4, 5}
+    q_test = rng.uniform(box[:, 0], box[:, 1], (200, 7))
+    np.testing.assert_allclose(cal.chain.fk(q_test), target.fk(q_test), atol=EXACT)
 
 
 def test_robust_loss_resists_an_outlier(ur5):

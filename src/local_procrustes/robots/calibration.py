@@ -32,7 +32,8 @@ rows well-posed.
 A joint that turns the other way on the target (the xArm7's joints 5 and 6
 against the Panda's) is a half turn of its axis, out of a local search's reach:
 when a fit on a few rows leaves more than 1 mm, each axis is tried turned round
-and a flip that halves the cost is kept (``sign_search``).
+and a flip that halves the cost is kept, then pairs of axes when no single one
+does (``sign_search``).
 
 :func:`local_procrustes.mappings.export_urdf` writes a calibrated chain as a
 URDF; :func:`local_procrustes.experiments._perturbed.perturbed_arm` draws arms
@@ -42,6 +43,7 @@ that differ from their description.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import combinations
 
 import numpy as np
 from scipy import optimize
@@ -425,10 +427,11 @@ def _solve(model, q, x, R_meas, active, dims, w_o, prior, loss, f_scale, max_nfe
     )
 
 
-def _flip(model: ProductOfExponentials, joint: int) -> ProductOfExponentials:
-    """The model with joint `joint`'s axis turned round (a half turn of its frame about x)."""
+def _flip(model: ProductOfExponentials, *joints: int) -> ProductOfExponentials:
+    """The model with the `joints`' axes turned round (a half turn of each frame about x)."""
     frames = model.frames.copy()
-    frames[joint, :3, :3] = frames[joint, :3, :3] @ np.diag([1.0, -1.0, -1.0])
+    for joint in joints:
+        frames[joint, :3, :3] = frames[joint, :3, :3] @ np.diag([1.0, -1.0, -1.0])
     return ProductOfExponentials(
         frames, model.revolute, model.tip, model.limits, model.out_of_limits
     )
@@ -571,16 +574,24 @@ def _search_and_fit(initial, fit, n_rows, width, sign_search, max_nfev):
         n_eval += int(res.nfev)
         # While the RMS tip-position error of the screening fit (its first residuals) is large:
         while np.sqrt(np.sum(res.fun[: rows.size * width] ** 2) / rows.size) > _SIGN_SEARCH_RMSE:
-            trials = []
-            for joint in (j for j in range(initial.n_joints) if j not in flipped):
-                trial_res, _ = fit(_flip(start, joint), rows, _SCREEN_NFEV)
-                n_eval += int(trial_res.nfev)
-                trials.append((trial_res.cost, joint, trial_res))
-            if not trials or min(trials, key=lambda t: t[0])[0] >= 0.5 * res.cost:
+            free = [j for j in range(initial.n_joints) if j not in flipped]
+            # Single flips first; when none halves the cost, pairs: two joints that turn
+            # the other way (the xArm7's 5 and 6 against a Panda's) can each leave the
+            # few-iteration screen stuck alone (measured: 2 of 4 draws of 1000 Panda
+            # samples within +-0.6 rad of its ready posture, 25 mm left instead of 1e-11).
+            for group in ([(j,) for j in free], list(combinations(free, 2))):
+                trials = []
+                for joints in group:
+                    trial_res, _ = fit(_flip(start, *joints), rows, _SCREEN_NFEV)
+                    n_eval += int(trial_res.nfev)
+                    trials.append((trial_res.cost, joints, trial_res))
+                if trials and min(trials, key=lambda t: t[0])[0] < 0.5 * res.cost:
+                    break
+            else:
                 break
-            _, joint, res = min(trials, key=lambda t: t[0])
-            start = _flip(start, joint)
-            flipped.append(joint)
+            _, joints, res = min(trials, key=lambda t: t[0])
+            start = _flip(start, *joints)
+            flipped.extend(joints)
     res, (s, Vt, rank) = fit(start, everything, max_nfev)
     n_eval += int(res.nfev)
     if flipped:  # the screening decided on a few rows: keep the flips if they win on all
