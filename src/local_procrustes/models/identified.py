@@ -39,9 +39,10 @@ arm's 96 (on 400 noisy samples of the dynamics study's UR3 -> UR10 pair, median
 of 10 runs: worst-joint nMSE 2.2e-4 -> 1.6e-4, closed loop 5.0e-4 -> 3.9e-4 rad;
 BENCHMARKS.md, "Dynamics"); where they are wrong (every other body's mass and
 inertia off by up to 20 %), the folds choose a weak prior for them too and the
-fit is no worse than with one weight. The grid runs to 1e6: in these units the data's weight is the
-number of equations, ``n_samples x n_joints`` (2 400 at N = 400), so a
-weight of 1e2 does not yet make the prior dominate.
+fit is within 5 % of one weight's (0.83-1.05x in nMSE, 0.78-0.85x in the closed
+loop). The grid runs to 1e6: in these units the data's weight is the number of
+equations, ``n_samples x n_joints`` (2 400 at N = 400), so a weight of 1e2 does
+not yet make the prior dominate.
 
 Physical consistency (Wensing, Kim & Slotine 2017): every body's pseudo-inertia
 
