@@ -26,6 +26,18 @@ def test_dynamics_tiny_end_to_end(tiny_rows, tmp_path):
             if learner != "identified":
                 assert f"{learner}:{mapping}" in methods
     assert "identified:source" in methods and "nominal" in methods
+    # The gated variants equal their own-prior models wherever the gate keeps the
+    # description's prior (identified_gp:source_cv is the residual on the gated model).
+    assert "identified_gp" in config.learners and "identified_gp:source_cv" in methods
+    if "identified_gp" in config.learners:
+        by = {(r["pair"], r["method"], r["n_train"]): r["nmse_max"] for r in scored}
+        for (pair, method, n), value in by.items():
+            if method == "identified_gp:source_cv":
+                gate_kept_own = (
+                    by[(pair, "identified:source_cv", n)] == by[(pair, "identified:none", n)]
+                )
+                if gate_kept_own:
+                    assert value == by[(pair, "identified_gp:none", n)]
     for r in scored:
         per_joint = [r[f"nmse_j{j}"] for j in range(1, 7)]
         assert r["nmse_max"] == max(per_joint) and r["nmse_mean"] == pytest.approx(

@@ -37,7 +37,8 @@ identified parameters on the matching bodies as prior, for a target without a
 description), ``identified:source_cv`` (whichever of the two priors cross-validates
 better); ``identified_gp:*`` adds a :class:`SubsetGP` residual trained on the target's
 rows and, with transfer, the mapped rows weighted by ``transfer_weight`` times their
-support (:func:`_support_weights`).
+support (:func:`_support_weights`); ``identified_gp:source_cv`` puts the residual on the
+gated ``identified:source_cv`` model (the target's rows only).
 
 The claims count as "with transfer" every method that uses the source
 robot: transferred rows, and ``source_feature`` even without rows (the
@@ -413,6 +414,10 @@ def _variants(learner: str, config: Config, X_t, T_t, transferred: dict) -> list
     out = [("none", X_t, T_t, None, math.nan)]
     if learner == "identified":
         return [*out, *((t, X_t, T_t, None, math.nan) for t in ("source", "source_cv"))]
+    if learner == "identified_gp":
+        # The gate of identified:source_cv under the residual too, so that this learner's
+        # best with the source is never worse than its best without.
+        out.append(("source_cv", X_t, T_t, None, math.nan))
     n = len(X_t)
     for m, (X_h, T_h, err, support) in transferred.items():
         w_h = np.full(len(X_h), config.transfer_weight)
@@ -438,6 +443,9 @@ def _fit_variant(learner, transfer, config, d, models, X, T, w, X_own, T_own):
             for t in ("none", "source")
         )
         return src if src.cv_errors_.min() < own.cv_errors_.min() else own
+    if learner == "identified_gp" and transfer == "source_cv":
+        gated = _fit_variant("identified", "source_cv", config, d, models, X, T, w, X_own, T_own)
+        return _fit(SemiparametricID(gated, _subset_gp(config, seed)), X, T, w)
     if learner in ("identified", "identified_gp"):
         key = (len(X_own), X_own[0].tobytes(), transfer == "source")
         if key not in cache:
