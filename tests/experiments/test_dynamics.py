@@ -209,3 +209,14 @@ def test_a_reference_even_the_exact_model_cannot_follow_is_skipped(monkeypatch):
     assert index == 1 and reference is calls[1] and len(calls) == 2
     failing_all = True
     assert dynamics._feasible_reference(config, target, 1.0, 0) == (None, -1)
+
+
+def test_tracking_claims_take_each_methods_median_over_runs():
+    """Three runs of one method, the last an outlier: the claim reads the median (1e-3 rad,
+    under 0.1x UR5 -> UR10's 0.028), not the last run's row (1.0 rad)."""
+    rows = _rows({"identified:source": {100: 0.004, 400: 0.002}}, {"nominal": 0.1})
+    rows += [_track("ur5_ur10", "identified:source", v) for v in (1e-3, 2e-3, 1.0)]
+    v = _verdicts(rows)
+    assert v[TENTH] is True and v[THIRD] is True
+    rows += [_track("ur5_ur10", "identified:source", v) for v in (1.0, 1.0)]
+    assert _verdicts(rows)[TENTH] is False  # now the median is 1.0

@@ -71,8 +71,9 @@ from ..transfer import DEFAULT_MAPPING
 from ._common import Claim, pyplot, save_figure, select, sub_seeds, to_float
 
 NAME = "dynamics"
-RUN_COST = 650
-"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first)."""
+RUN_COST = 800
+"""CPU seconds of one run at paper scale, roughly (the runner starts the costliest first):
+5 runs took 34 min wall on 2 workers with every learner (2026-12-22)."""
 PAIRS = {"ur5_ur10": ("ur5", "ur10"), "panda_ur5": ("panda", "ur5"), "ur3_ur10": ("ur3", "ur10")}
 _REACH_SCALE = {"ur3_ur10": 0.5}
 """Path amplitudes of a pair relative to the config's: the UR3 (0.5 m reach) cannot track
@@ -765,11 +766,18 @@ def _reach_claims(rows, pair: str, methods: set[str]) -> list[Claim]:
 
 def _tracking_claims(rows, pair: str) -> list[Claim]:
     """Closed loop: the best transferred model <= 1/3 of nominal's RMSE; the best model
-    <= 0.1x the best before the identified model (:data:`TODAY_BEST_TRACKING`)."""
+    <= 0.1x the best before the identified model (:data:`TODAY_BEST_TRACKING`); each
+    method's joint RMSE is its median over the runs (issue 26 states its goals so)."""
     track = select(rows, pair=pair, kind="tracking")
     if not track:
         return []
-    joint = {r["method"]: to_float(r["joint_rmse"]) for r in track}
+    # The median over runs per method (a dict of the rows would keep the last run's only).
+    by_method: dict[str, list[float]] = {}
+    for r in track:
+        value = to_float(r["joint_rmse"])
+        if not math.isnan(value):
+            by_method.setdefault(r["method"], []).append(value)
+    joint = {m: float(np.median(v)) for m, v in by_method.items()}
     nominal = joint.get("nominal", math.nan)
     transfer = {m: v for m, v in joint.items() if uses_source(m)}
     none = {m: v for m, v in joint.items() if ":" in m and not uses_source(m)}
