@@ -27,7 +27,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from local_procrustes.babbling import GoalBabbling, Robot, workspace_grid
+from local_procrustes.babbling import Robot, workspace_grid
 from local_procrustes.experiments import babbling as experiment
 
 
@@ -47,15 +47,7 @@ def _speed(n_samples: int, repeats: int) -> None:
     robot = Robot(timed, target.limits, name="panda")
     step_us, totals = [], []
     for r in range(repeats):
-        gb = GoalBabbling(
-            goals=goals,
-            home=home,
-            radius=size["radius"],
-            width=size["width"],
-            path_steps=size["path_steps"],
-            home_steps=size["home_steps"],
-            random_state=r,
-        )
+        gb = experiment._babbler(goals, home, size, r)  # the experiment's own settings
         gb.run(robot, 200)  # compile (first repeat), then the same start for every repeat
         spent[0] = 0.0
         t = time.process_time()

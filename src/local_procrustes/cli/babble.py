@@ -103,18 +103,22 @@ def run(args: argparse.Namespace) -> int:
         # arm, 3 and 5 on redundant and spatial arms (measured, experiments/babbling.py's
         # Config: Panda 0.934 with 3 / 5 against 0.872 with 5 / 10 steps at 10 000 samples).
         steps, home_steps = (25, 10) if chain.n_joints <= 2 else (3, 5)
-        state = Path(args.state) if args.state else None
-        if state is not None and state.is_file():
-            gb = GoalBabbling.load(state)
-        else:
-            gb = GoalBabbling(
+
+        def babbler(goals, seed):
+            return GoalBabbling(
                 goals=goals,
                 home=home,
                 radius=radius,
                 path_steps=steps,
                 home_steps=home_steps,
-                random_state=args.seed,
+                random_state=seed,
             )
+
+        state = Path(args.state) if args.state else None
+        if state is not None and state.is_file():
+            gb = GoalBabbling.load(state)
+        else:
+            gb = babbler(goals, args.seed)
         if args.source is not None and not hasattr(gb, "n_samples_"):
             src_chain, _ = _chain(args.source, None)
             if src_chain.n_joints != chain.n_joints:
@@ -125,14 +129,7 @@ def run(args: argparse.Namespace) -> int:
             src_chain = src_chain.with_limits(np.array(chain.limits))
             source = Robot.from_chain(src_chain, args.source)
             src_goals = workspace_grid(source, spacing, random_state=args.seed + 1)
-            src = GoalBabbling(
-                goals=src_goals,
-                home=home,
-                radius=radius,
-                path_steps=steps,
-                home_steps=home_steps,
-                random_state=args.seed + 1,
-            )
+            src = babbler(src_goals, args.seed + 1)
             src.run(source, args.samples)
             gb.run(robot, min(args.transfer_after, args.samples))
             info = transfer_into(gb, src, source, mapping=args.mapping, random_state=args.seed)
